@@ -1,0 +1,36 @@
+import json
+
+import numpy as np
+import pytest
+
+import engine_helpers  # noqa: F401
+from trinodes.engine import ColorNode, Float, register
+
+CALLS = {"gain": 0}
+
+
+@register
+class TestGain(ColorNode):
+    """Multiply colour by ``gain`` (a test node that counts its evaluations)."""
+
+    op = "test_gain"
+    params = (Float("gain", 1.0, min=0.0, max=100.0),)
+
+    def apply(self, rgb, p, inputs, ctx, state=None):
+        CALLS["gain"] += 1
+        return rgb * np.float32(p.gain)
+
+
+@pytest.fixture
+def calls():
+    CALLS["gain"] = 0
+    return CALLS
+
+
+@pytest.fixture
+def graph_file(tmp_path):
+    def make(data):
+        path = tmp_path / "graph.json"
+        path.write_text(json.dumps(data) if not isinstance(data, str) else data)
+        return path
+    return make

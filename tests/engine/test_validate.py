@@ -1,0 +1,121 @@
+"""Every validation error of a graph file, each with its location."""
+
+import pytest
+
+from trinodes.engine.graph import Graph
+from trinodes.errors import ValidationError
+
+
+def issues_of(data):
+    try:
+        g = Graph.from_dict(data, "g.json")
+    except ValidationError as exc:
+        return [str(i) for i in exc.issues]
+    return [str(i) for i in g.validate()]
+
+
+def base(**nodes):
+    return {"trinodes_graph": 1, "nodes": nodes}
+
+
+SRC = {"op": "pattern", "params": {"width": 4, "height": 4}}
+
+
+def test_valid_graph_has_no_issues():
+    assert issues_of(base(src=SRC, out={"op": "write", "inputs": {"image": "src"},
+                                        "params": {"path": "o.exr"}})) == []
+
+
+@pytest.mark.parametrize("data, where, words", [
+    ([], "/", "JSON object"),
+    ({"nodes": {}}, "/trinodes_graph", "missing"),
+    ({"trinodes_graph": 2, "nodes": {}}, "/trinodes_graph", "newer than the supported"),
+    ({"trinodes_graph": "1", "nodes": {}}, "/trinodes_graph", "version number"),
+    ({"trinodes_graph": 1, "nodes": []}, "/nodes", "expected an object"),
+    (base(x={"op": "pattern", "params": []}), "/nodes/x/params", "expected an object"),
+    (base(x={"op": "pattern", "colour": 1}), "/nodes/x/colour", "unknown key"),
+    (base(**{"a.b": SRC}), "/nodes/a.b", "node name"),
+    ({"trinodes_graph": 1, "color": {"confg": "x"}, "nodes": {}}, "/color/confg", "unknown key"),
+])
+def test_structural_errors(data, where, words):
+    found = issues_of(data)
+    assert any(i.startswith(where + ":") and words in i for i in found), found
+
+
+def test_unknown_op_suggests_close_matches():
+    found = issues_of(base(x={"op": "colorspce"}))
+    assert len(found) == 1
+    assert found[0].startswith("/nodes/x/op: unknown op 'colorspce' (did you mean 'colorspace'")
+
+
+@pytest.mark.parametrize("params, where, words", [
+    ({"widht": 3}, "/nodes/src/params/widht", "did you mean 'width'"),
+    ({"width": "3"}, "/nodes/src/params/width", "expected an integer"),
+    ({"width": 0}, "/nodes/src/params/width", "below the minimum"),
+    ({"kind": "stripes"}, "/nodes/src/params/kind", "is not one of"),
+    ({"color": [1, 2]}, "/nodes/src/params/color", "list of 3 numbers"),
+])
+def test_parameter_errors(params, where, words):
+    found = issues_of(base(src={"op": "pattern", "params": params}))
+    assert len(found) == 1 and found[0].startswith(where) and words in found[0], found
+
+
+def test_missing_required_parameter_and_input():
+    found = issues_of(base(out={"op": "write"}))
+    assert "/nodes/out/params/path: missing required parameter of 'write'" in found
+    assert any(i.startswith("/nodes/out/inputs/image: missing required input") for i in found)
+
+
+def test_unknown_colour_space_is_reported_with_suggestion():
+    found = issues_of(base(src=SRC, cc={"op": "colorspace", "inputs": {"image": "src"},
+                                        "params": {"to": "ACEScgg"}}))
+    assert len(found) == 1 and found[0].startswith("/nodes/cc/params/to:") and "ACEScg" in found[0]
+
+
+def test_dangling_reference_and_missing_output():
+    found = issues_of(base(src=SRC, a={"op": "colorspace", "inputs": {"image": "scr"}},
+                           b={"op": "colorspace", "inputs": {"image": "src.structure"}}))
+    assert "/nodes/a/inputs/image: no node named 'scr' (did you mean 'src'?)" in found
+    assert any(i.startswith("/nodes/b/inputs/image: node 'src' (pattern) has no output 'structure'")
+               for i in found)
+
+
+def test_unknown_input_port():
+    found = issues_of(base(src=SRC, a={"op": "colorspace", "inputs": {"image": "src", "img": "src"}}))
+    assert any(i.startswith("/nodes/a/inputs/img:") for i in found), found
+
+
+def test_cycle_names_its_nodes():
+    found = issues_of(base(a={"op": "colorspace", "inputs": {"image": "b"}},
+                           b={"op": "colorspace", "inputs": {"image": "a"}}))
+    assert any(i.startswith("/nodes: cycle:") and "a" in i and "b" in i for i in found), found
+
+
+def test_all_errors_are_collected_at_once():
+    found = issues_of(base(a={"op": "nope"}, b={"op": "pattern", "params": {"width": -1}},
+                           c={"op": "write", "inputs": {"image": "zzz"}, "params": {"path": "x.png"}}))
+    assert len(found) == 3
+
+
+def test_unknown_config_is_a_color_issue():
+    data = {"trinodes_graph": 1, "color": {"config": "ocio://no-such-config"}, "nodes": {"src": SRC}}
+    found = issues_of(data)
+    assert len(found) == 1 and found[0].startswith("/color/config:"), found
+
+
+def test_unknown_working_space():
+    data = {"trinodes_graph": 1, "color": {"working_space": "nope"}, "nodes": {"src": SRC}}
+    found = issues_of(data)
+    assert len(found) == 1 and "nope" in found[0], found
+
+
+def test_invalid_json_text(graph_file):
+    with pytest.raises(ValidationError) as err:
+        Graph.load(graph_file("{not json"))
+    assert "graph.json" in str(err.value) and "not valid JSON" in str(err.value)
+
+
+def test_nan_literal_is_rejected(graph_file):
+    with pytest.raises(ValidationError):
+        Graph.load(graph_file('{"trinodes_graph": 1, "nodes": {"a": {"op": "pattern", '
+                              '"params": {"color": [NaN, 0, 0]}}}}'))

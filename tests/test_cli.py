@@ -1,0 +1,81 @@
+"""The ``trinodes`` command: exit codes, one-line errors, no tracebacks, the demo."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from trinodes.cli import main
+
+GRAPH = {
+    "trinodes_graph": 1,
+    "nodes": {
+        "src": {"op": "pattern", "params": {"kind": "hue_sweep", "width": 8, "height": 4}},
+        "cc": {"op": "colorspace", "inputs": {"image": "src"}, "params": {"to": "ACEScct"}},
+        "out": {"op": "write", "inputs": {"image": "cc"},
+                "params": {"path": "out.exr", "colorspace": "ACEScct"}},
+    },
+}
+
+
+@pytest.fixture
+def graph_path(tmp_path):
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(GRAPH))
+    return path
+
+
+def test_render_writes_and_prints_outputs(graph_path, capsys):
+    assert main(["render", str(graph_path)]) == 0
+    assert capsys.readouterr().out.strip() == str(graph_path.parent / "out.exr")
+
+
+def test_validate_ok(graph_path, capsys):
+    assert main(["validate", str(graph_path)]) == 0
+    assert "valid" in capsys.readouterr().out
+
+
+def test_bad_graph_exits_2_with_located_one_line_errors(tmp_path, capsys):
+    bad = dict(GRAPH, nodes=dict(GRAPH["nodes"], cc={"op": "colorspace", "inputs": {"image": "src"},
+                                                     "params": {"to": "ACEScct", "gamma": 2}}))
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(bad))
+    for command in ("validate", "render"):
+        assert main([command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.strip() == f"trinodes: error: {path}: /nodes/cc/params/gamma: unknown parameter of 'colorspace'"
+        assert "Traceback" not in err
+    assert not (tmp_path / "out.exr").exists()
+
+
+def test_set_overrides_are_validated(graph_path, capsys):
+    assert main(["render", str(graph_path), "--set", "src.width=0"]) == 2
+    assert "/nodes/src/params/width" in capsys.readouterr().err
+    assert main(["render", str(graph_path), "--set", "src.width=4", "--quiet"]) == 0
+    assert capsys.readouterr().out == ""
+
+
+def test_missing_graph_file(tmp_path, capsys):
+    assert main(["render", str(tmp_path / "nope.json")]) == 2
+    assert "nope.json" in capsys.readouterr().err
+
+
+def test_unknown_ocio_config(graph_path, capsys):
+    assert main(["render", str(graph_path), "--ocio", "/no/such/config.ocio"]) == 2
+    assert "--ocio" in capsys.readouterr().err
+
+
+def test_nodes_lists_every_builtin(capsys):
+    assert main(["nodes", "--json"]) == 0
+    ops = {d["op"] for d in json.loads(capsys.readouterr().out)}
+    assert {"read", "write", "colorspace", "pattern"} <= ops
+
+
+def test_console_script_runs_the_demo(tmp_path):
+    exe = os.path.join(os.path.dirname(sys.executable), "trinodes")
+    out = subprocess.run([exe, "demo"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    files = sorted(os.listdir(tmp_path / "trinodes-demo"))
+    assert files and all(f"trinodes-demo/{f}" in out.stdout for f in files)

@@ -1,0 +1,249 @@
+"""
+The ``trinodes`` command
+========================
+
+``trinodes render GRAPH``, ``validate GRAPH``, ``nodes``, ``demo`` and the method's own commands.
+Exit status: 0 success, 2 bad input (graph, parameters, files), 1 internal error. Errors are one line
+each on stderr; ``--debug`` adds the traceback.
+
+Public API: :func:`main`, :data:`COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+
+from .errors import TrinodesError, ValidationError
+
+__all__ = ["main", "COMMANDS"]
+
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _common(parser):
+    parser.add_argument("--ocio", metavar="CONFIG", help="OCIO config (path or ocio:// URI); "
+                        "overrides the graph's color.config and $OCIO")
+    parser.add_argument("--ocio-context", metavar="KEY=VALUE", action="append", default=[],
+                        help="OCIO context variable (repeatable)")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
+def _graph_args(parser):
+    parser.add_argument("graph", help="graph file (.json)")
+    parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
+                        help="override a parameter; VALUE is JSON when it parses (repeatable)")
+
+
+def _context_vars(args) -> dict:
+    out = {}
+    for item in args.ocio_context:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValidationError([_issue("--ocio-context", f"{item!r} is not KEY=VALUE")])
+        out[key] = value
+    return out
+
+
+def _issue(where, message):
+    from .errors import Issue
+
+    return Issue(where, message)
+
+
+def _load(args):
+    from .engine.graph import Graph, parse_set
+
+    graph = Graph.load(args.graph)
+    overrides = dict(parse_set(s) for s in args.set)
+    return graph.with_overrides(overrides) if overrides else graph
+
+
+# -- commands ----------------------------------------------------------------------------------
+def cmd_validate(args) -> int:
+    graph = _load(args)
+    graph.check(ocio=args.ocio, context_vars=_context_vars(args))
+    print(f"{args.graph}: valid ({len(graph.nodes)} nodes)")
+    return EXIT_OK
+
+
+def cmd_render(args) -> int:
+    graph = _load(args)
+    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args))
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if args.verbose:
+        for name, seconds in result.timings.items():
+            print(f"  {name:<24} {seconds * 1000:9.1f} ms", file=sys.stderr)
+    if not args.quiet:
+        for path in result.written:
+            print(path)
+    return EXIT_OK
+
+
+def cmd_nodes(args) -> int:
+    from .engine import registry
+
+    classes = [registry.get(op) for op in registry.ops()]
+    if args.op:
+        classes = [c for c in classes if c.op in args.op]
+        missing = set(args.op) - {c.op for c in classes}
+        if missing:
+            raise ValidationError([_issue("nodes", f"unknown op {m!r}") for m in sorted(missing)])
+    if args.json:
+        print(json.dumps([c.describe() for c in classes], indent=2, default=repr))
+        return EXIT_OK
+    for cls in classes:
+        d = cls.describe()
+        print(f"{d['op']}  [{d['category']}]")
+        print(f"    {d['doc'].splitlines()[0] if d['doc'] else ''}")
+        ins = ", ".join(f"{p['name']}:{p['kind']}{'?' if p['optional'] else ''}" for p in d["inputs"])
+        outs = ", ".join(f"{p['name']}:{p['kind']}" for p in d["outputs"])
+        print(f"    inputs: {ins or '-'}    outputs: {outs or '-'}")
+        for p in d["params"]:
+            default = "required" if p["required"] else f"default {json.dumps(p.get('default'), default=repr)}"
+            print(f"    - {p['name']} ({p['type']}, {default}): {p['doc']}")
+    return EXIT_OK
+
+
+def _rgb(text: str) -> list:
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected R,G,B (three numbers), got {text!r}")
+    return values
+
+
+def _fit_args(parser):
+    parser.add_argument("image", help="image file")
+    parser.add_argument("-k", type=int, default=3, help="number of triangles (default 3)")
+    parser.add_argument("--colorspace", default="auto", help="colour space of the file (default auto)")
+    parser.add_argument("--init", type=_rgb, nargs="+", metavar="R,G,B", help="initial vertices")
+    parser.add_argument("--black", type=_rgb, default=[0.0, 0.0, 0.0], metavar="R,G,B")
+    parser.add_argument("--white", type=_rgb, default=[1.0, 1.0, 1.0], metavar="R,G,B")
+    parser.add_argument("--mask", metavar="MATTE", help="matte file: which pixels count")
+    parser.add_argument("--fit-extent", action="store_true", help="also fit radii and heights")
+    parser.add_argument("--working-space", default="scene_linear", help="working space")
+    parser.add_argument("-o", "--output", default="structure.json", help="structure file to write")
+
+
+def fit_graph(args):
+    """The graph that ``trinodes fit`` renders: read -> fit_structure -> write_structure."""
+    import os
+
+    from .engine.graph import Graph
+
+    g = Graph(color={"working_space": args.working_space})
+    g.add("src", "read", path=os.path.abspath(args.image), colorspace=args.colorspace)
+    fit = {"k": args.k, "black": args.black, "white": args.white, "fit_extent": args.fit_extent}
+    if args.init:
+        fit["init"] = args.init
+    inputs = {"image": "src"}
+    if args.mask:
+        g.add("matte", "read", path=os.path.abspath(args.mask), colorspace="data")
+        inputs["weights"] = "matte"
+    g.add("fit", "fit_structure", inputs=inputs, **fit)
+    g.add("out", "write_structure", inputs={"structure": "fit"}, path=os.path.abspath(args.output))
+    return g
+
+
+def cmd_fit(args) -> int:
+    import numpy as np
+
+    g = fit_graph(args)
+    result = g.render(ocio=args.ocio, context_vars=_context_vars(args), targets=["fit", "out"])
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    s = result.outputs["fit"]["structure"]
+    info = s.meta.get("fit", {})
+    share = info.get("share", [float("nan")] * s.k)
+    print(f"{args.image}: {s.k} triangles, axis {_fmt(s.black)} -> {_fmt(s.white)}, "
+          f"{info.get('iterations', '?')} iterations, "
+          f"{'converged' if info.get('converged') else 'not converged'}")
+    for i, (vertex, theta) in enumerate(zip(s.vertices, np.degrees(s.angles()))):
+        name = s.names[i] if s.names else ""
+        print(f"  {i} {name:<9} vertex {_fmt(vertex)}  hue {theta:7.2f} deg  share {share[i]:6.1%}")
+    print(f"wrote {result.written[0]}")
+    return EXIT_OK
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.4f}" for x in v) + ")"
+
+
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+
+    run_demo(args.output, ocio=args.ocio)
+    return EXIT_OK
+
+
+#: name -> (help, function adding arguments, function running the command)
+COMMANDS = {
+    "render": ("render a graph file", lambda p: (_graph_args(p), _render_flags(p)), cmd_render),
+    "validate": ("check a graph file without rendering", _graph_args, cmd_validate),
+    "nodes": ("list the available nodes", lambda p: (
+        p.add_argument("op", nargs="*", help="only these ops"),
+        p.add_argument("--json", action="store_true", help="machine-readable output")), cmd_nodes),
+    "fit": ("fit a triangular structure to an image and write it", _fit_args, cmd_fit),
+    "demo": ("render the bundled example on the bundled photograph", lambda p: p.add_argument(
+        "-o", "--output", default="trinodes-demo", help="output folder (default ./trinodes-demo)"),
+        cmd_demo),
+}
+
+
+def _render_flags(parser):
+    parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+    parser.add_argument("--verbose", action="store_true", help="print per-node timings")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="trinodes", description=__doc__.split("\n")[4])
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (help_text, add_args, _) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        add_args(p)
+        _common(p)
+    return parser
+
+
+def _version() -> str:
+    from . import __version__
+
+    return f"trinodes {__version__}"
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run = COMMANDS[args.command][2]
+    try:
+        return run(args)
+    except ValidationError as exc:
+        for line in str(exc).splitlines():
+            print(f"trinodes: error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except TrinodesError as exc:
+        print(f"trinodes: error: {exc}", file=sys.stderr)
+        if args.debug:
+            traceback.print_exc()
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("trinodes: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: a bug in trinodes
+        print(f"trinodes: internal error: {type(exc).__name__}: {exc}"
+              + ("" if args.debug else " (run with --debug for the traceback)"), file=sys.stderr)
+        if args.debug:
+            traceback.print_exc()
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

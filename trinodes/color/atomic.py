@@ -1,0 +1,55 @@
+"""
+Atomic file replacement
+=======================
+
+Outputs are written to a temporary file beside the target (same extension, so writers that pick a
+format by extension still work) and renamed over it only when complete: a failed render never leaves
+a partial file nor destroys an existing one.
+
+Public API: :func:`atomic_path`, :func:`atomic_write_text`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import uuid
+
+__all__ = ["atomic_path", "atomic_write_text", "temp_name"]
+
+
+def temp_name(path: str) -> str:
+    """A unique hidden temporary name beside ``path`` that keeps its extension."""
+    folder, base = os.path.split(os.path.abspath(path))
+    stem, ext = os.path.splitext(base)
+    return os.path.join(folder, f".{stem}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}{ext}")
+
+
+@contextlib.contextmanager
+def atomic_path(path: str):
+    """Yield a temporary path to write; on success it replaces ``path``, on error it is removed.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "a.txt"
+    >>> with atomic_path(str(target)) as tmp:
+    ...     _ = pathlib.Path(tmp).write_text("done")
+    >>> target.read_text()
+    'done'
+    """
+    tmp = temp_name(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+
+
+def atomic_write_text(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)

@@ -1,0 +1,525 @@
+"""
+OCIO configuration and colour context
+=====================================
+
+Loads the OpenColorIO config a render uses and wraps it in a :class:`ColorContext`: the one
+object through which trinodes names colour spaces, builds processors and converts pixels.
+
+Public API: :data:`PINNED_CONFIG`, :data:`CPU_OPTIMIZATION`, :func:`resolve_config`,
+:func:`shipped_configs`, :class:`ColorContext` (``from_sources``, ``resolve_space``,
+``has_space``, ``same_space``, ``is_linear``, ``is_data``, ``map_interop_name``, ``processor``,
+``display_processor``, ``default_display_view``, ``apply``, ``convert``).
+
+Config sources
+--------------
+:func:`resolve_config` takes the first given of ``--ocio`` (command line), the graph's
+``color.config`` and ``$OCIO``, else :data:`PINNED_CONFIG`. A source is one of
+
+- an ``ocio://`` URI of a config built into OCIO (floating names such as ``ocio://default`` are
+  resolved to the versioned name they currently mean, which is what gets recorded);
+- ``trinodes://NAME``: a config shipped in ``trinodes/data/ocio/trinodes-NAME.ocio``
+  (``trinodes://rec709``, ``trinodes://shot``);
+- a path to a ``.ocio`` / ``.ocioz`` file (relative paths are the caller's to resolve).
+
+Colour space names are compared by their canonical name (``config.getCanonicalName``), so a role
+(``scene_linear``) or an alias (``lin_ap1_scene``) names the same space as its full name.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+import PyOpenColorIO as ocio
+
+from trinodes.errors import ColorError
+
+__all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
+           "ColorContext"]
+
+PINNED_CONFIG = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
+"""The config used when no other is given: versioned, never the floating ``ocio://default``."""
+
+# OCIO's default optimisation approximates pow/log/exp (about 2e-5 relative error, more than a
+# 16-bit code); trinodes keeps every other default optimisation but computes those exactly.
+CPU_OPTIMIZATION = ocio.OptimizationFlags(int(ocio.OPTIMIZATION_DEFAULT)
+                                          & ~int(ocio.OPTIMIZATION_FAST_LOG_EXP_POW))
+"""Optimisation flags of every CPU processor a :class:`ColorContext` builds."""
+
+_SHIPPED_DIR = Path(__file__).resolve().parent.parent / "data" / "ocio"
+_SHIPPED_SCHEME = "trinodes://"
+
+# OpenImageIO colour space names (``oiio:ColorSpace`` values, lower-cased, without the ``ocio:``
+# namespace OIIO gives some interop ids) that a config may not know, mapped to names to try in
+# the config in order: interop ids, CG-config aliases and names, roles.
+_OIIO_NAMES = {
+    "linear": ("scene_linear",),
+    "scene_linear": ("scene_linear",),
+    "lin_srgb": ("lin_rec709_scene", "Linear Rec.709 (sRGB)"),
+    "lin_rec709": ("lin_rec709_scene", "Linear Rec.709 (sRGB)"),
+    "lin_rec709_scene": ("lin_rec709_scene", "Linear Rec.709 (sRGB)"),
+    "srgb": ("srgb_rec709_scene", "sRGB Encoded Rec.709 (sRGB)", "srgb_tx", "sRGB - Texture"),
+    "srgb_rec709_scene": ("srgb_rec709_scene", "sRGB Encoded Rec.709 (sRGB)", "srgb_tx",
+                          "sRGB - Texture"),
+    "srgb_texture": ("srgb_rec709_scene", "sRGB Encoded Rec.709 (sRGB)"),
+    # OIIO's "Rec709" is the BT.709 camera OETF, which CG configs lack; the BT.1886 (gamma 2.4)
+    # encoding is the standard space its files are displayed with.
+    "rec709": ("g24_rec709_scene", "rec709_display", "Gamma 2.4 Encoded Rec.709"),
+    "gamma1.8": ("g18_rec709_scene", "Gamma 1.8 Encoded Rec.709"),
+    "gamma2.2": ("g22_rec709_scene", "Gamma 2.2 Encoded Rec.709"),
+    "gamma2.4": ("g24_rec709_scene", "Gamma 2.4 Encoded Rec.709"),
+    "acescg": ("lin_ap1_scene", "ACEScg"),
+    "lin_ap1": ("lin_ap1_scene", "ACEScg"),
+    "lin_ap1_scene": ("lin_ap1_scene", "ACEScg"),
+    "aces": ("lin_ap0_scene", "ACES2065-1"),
+    "aces2065-1": ("lin_ap0_scene", "ACES2065-1"),
+    "lin_ap0_scene": ("lin_ap0_scene", "ACES2065-1"),
+    "acescct": ("acescct_ap1", "ACEScct"),
+    "lin_rec2020": ("lin_rec2020_scene", "Linear Rec.2020"),
+    "lin_rec2020_scene": ("lin_rec2020_scene", "Linear Rec.2020"),
+    "lin_p3d65_scene": ("lin_p3d65_scene", "Linear P3-D65"),
+    "acescct_ap1_scene": ("acescct_ap1", "ACEScct"),
+    "acescc_ap1_scene": ("acescc_ap1", "ACEScc"),
+    "g24_rec709_scene": ("g24_rec709_scene", "g24_rec709", "Gamma 2.4 Encoded Rec.709"),
+    "srgb_rec709_display": ("srgb_display", "sRGB - Display"),
+    "srgb_p3d65_display": ("displayp3_display", "Display P3 - Display"),
+    "g24_rec709_display": ("rec1886_rec709_display", "Rec.1886 Rec.709 - Display"),
+    "pq_rec2020_display": ("rec2100_pq_display", "Rec.2100-PQ - Display"),
+    "pq_p3d65_display": ("st2084_p3d65_display", "ST2084-P3-D65 - Display"),
+    "g26_p3d65_display": ("p3d65_display", "P3-D65 - Display"),
+    "raw": ("data", "Raw"),
+    "data": ("data", "Raw"),
+    "none": ("data", "Raw"),
+}
+
+_DIRECTIONS = {
+    "forward": ocio.TRANSFORM_DIR_FORWARD,
+    "inverse": ocio.TRANSFORM_DIR_INVERSE,
+    ocio.TRANSFORM_DIR_FORWARD: ocio.TRANSFORM_DIR_FORWARD,
+    ocio.TRANSFORM_DIR_INVERSE: ocio.TRANSFORM_DIR_INVERSE,
+}
+
+
+def shipped_configs() -> dict:
+    """The configs shipped with trinodes, ``{"trinodes://NAME": path}``.
+
+    Examples
+    --------
+    >>> "trinodes://rec709" in shipped_configs()
+    True
+    """
+    return {f"{_SHIPPED_SCHEME}{p.stem[len('trinodes-'):]}": p
+            for p in sorted(_SHIPPED_DIR.glob("trinodes-*.ocio"))}
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _load_builtin(value: str, source: str):
+    try:
+        resolved = ocio.ResolveConfigPath(value)
+        return ocio.Config.CreateFromFile(resolved), resolved
+    except Exception as exc:
+        raise ColorError(f"{source}: unknown OCIO built-in config '{value}': "
+                         f"{_first_line(exc)}") from exc
+
+
+def _load_shipped(value: str, source: str):
+    configs = shipped_configs()
+    if value not in configs:
+        known = ", ".join(configs) or "none"
+        raise ColorError(f"{source}: unknown trinodes config '{value}' (shipped: {known})")
+    return _load_file(str(configs[value]), source)[0], value
+
+
+def _load_file(value: str, source: str):
+    if not os.path.isfile(value):
+        raise ColorError(f"{source}: OCIO config file '{value}' not found")
+    try:
+        return ocio.Config.CreateFromFile(value), os.path.abspath(value)
+    except Exception as exc:
+        raise ColorError(f"{source}: cannot load OCIO config '{value}': "
+                         f"{_first_line(exc)}") from exc
+
+
+# Source schemes, tried in order by prefix; the empty prefix (a file path) matches last.
+_LOADERS = (("ocio://", _load_builtin), (_SHIPPED_SCHEME, _load_shipped), ("", _load_file))
+
+
+def _load_config(value: str, source: str):
+    loader = next(fn for prefix, fn in _LOADERS if value.startswith(prefix))
+    config, resolved = loader(value, source)
+    try:
+        config.validate()
+    except Exception as exc:
+        raise ColorError(f"{source}: OCIO config '{value}' is invalid: "
+                         f"{_first_line(exc)}") from exc
+    return config, resolved
+
+
+def _graph_config(graph):
+    if graph is None or isinstance(graph, str):
+        return graph
+    color = graph.get("color") or {}
+    return color.get("config") if hasattr(color, "get") else None
+
+
+def resolve_config(cli=None, graph=None, env=os.environ):
+    """Load the OCIO config of a render: ``--ocio`` > graph ``color.config`` > ``$OCIO`` > pinned.
+
+    Parameters
+    ----------
+    cli
+        The ``--ocio`` command line value, or ``None``.
+    graph
+        The graph document (a mapping with an optional ``color.config``), or that value itself.
+    env
+        Environment mapping read for ``OCIO``.
+
+    Returns
+    -------
+    (ocio.Config, str)
+        The validated config and its resolved name (versioned ``ocio://`` URI,
+        ``trinodes://NAME`` or absolute file path) to record with the render.
+
+    Raises
+    ------
+    ColorError
+        The chosen source cannot be loaded or validated; the message names the source
+        (``--ocio``, ``color.config`` or ``$OCIO``).
+
+    Examples
+    --------
+    >>> config, name = resolve_config(graph={"color": {"config": "trinodes://rec709"}}, env={})
+    >>> name, config.getCanonicalName("scene_linear")
+    ('trinodes://rec709', 'Linear Rec.709 (sRGB)')
+    """
+    sources = (("--ocio", cli), ("color.config", _graph_config(graph)),
+               ("$OCIO", env.get("OCIO")), ("pinned config", PINNED_CONFIG))
+    source, value = next((s, v) for s, v in sources if v)
+    return _load_config(str(value), source)
+
+
+def _suggest(name: str, candidates) -> str:
+    by_lower = {c.lower(): c for c in candidates}
+    key = name.lower().strip()
+    close = difflib.get_close_matches(key, list(by_lower), n=3, cutoff=0.6)
+    if key:  # a short name is often the start of a long one ("sRGB" -> "sRGB - Display")
+        close += [c for c in by_lower if c.startswith(key) and c not in close]
+    close = close[:3]
+    return f"; did you mean {', '.join(repr(by_lower[c]) for c in close)}?" if close else ""
+
+
+class ColorContext:
+    """An OCIO config, a working space and context variables: all colour work goes through it.
+
+    Parameters
+    ----------
+    config
+        A loaded ``ocio.Config`` (see :func:`resolve_config`).
+    name
+        The config's resolved name, used in messages and records.
+    working_space
+        Colour space (name, alias or role) of the linear working space.
+    context_vars
+        OCIO context variables (``{"SHOT": "sh010"}``) applied to every processor.
+
+    Attributes
+    ----------
+    config, config_name, working_space, context, cache_id
+        ``working_space`` is the canonical name; ``cache_id`` identifies config plus the context
+        variables it uses, for caching anything computed with this context.
+
+    Examples
+    --------
+    >>> ctx = ColorContext.from_sources(graph={"color": {"config": "trinodes://rec709"}}, env={})
+    >>> ctx.working_space, ctx.is_linear("scene_linear"), ctx.is_data("Raw")
+    ('Linear Rec.709 (sRGB)', True, True)
+    >>> ctx.convert(np.array([0.5, 0.5, 0.5], np.float32), "sRGB Encoded Rec.709 (sRGB)",
+    ...             "scene_linear").round(4)
+    array([0.214, 0.214, 0.214], dtype=float32)
+    """
+
+    def __init__(self, config, name, working_space="scene_linear", context_vars=None):
+        self.config = config
+        self.config_name = str(name)
+        self.context_vars = dict(context_vars or {})
+        self.context = self._make_context(config, self.context_vars)
+        # The config's id covers the variables the config itself uses; the explicit ones are
+        # added because a processor's LUT path may use them too.
+        explicit = "".join(f"|{k}={v}" for k, v in sorted(self.context_vars.items()))
+        self.cache_id = config.getCacheID(self.context) + explicit
+        self._processors = {}
+        self._lock = threading.Lock()
+        self.working_space = self.resolve_space(working_space, field="color.working_space")
+
+    @classmethod
+    def from_sources(cls, cli=None, graph=None, env=os.environ, working_space="scene_linear",
+                     context_vars=None) -> "ColorContext":
+        """Build a context from the config :func:`resolve_config` picks.
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).config_name
+        'ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4'
+        """
+        config, name = resolve_config(cli, graph, env)
+        return cls(config, name, working_space, context_vars)
+
+    @staticmethod
+    def _make_context(config, context_vars):
+        context = copy.deepcopy(config.getCurrentContext())
+        for key, value in context_vars.items():
+            context.setStringVar(str(key), str(value))
+        return context
+
+    def __repr__(self) -> str:
+        return (f"ColorContext({self.config_name!r}, working_space={self.working_space!r}, "
+                f"context_vars={self.context_vars!r})")
+
+    # -- colour space names -------------------------------------------------------------------
+
+    def _all_names(self):
+        names = list(self.config.getColorSpaceNames(ocio.SEARCH_REFERENCE_SPACE_ALL,
+                                                    ocio.COLORSPACE_ALL))
+        for name in list(names):
+            names += list(self.config.getColorSpace(name).getAliases())
+        return names + list(self.config.getRoleNames())
+
+    def has_space(self, name) -> bool:
+        """Whether ``name`` (name, alias or role) is a colour space of the config.
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).has_space("lin_ap1_scene")
+        True
+        """
+        return isinstance(name, str) and bool(name) and bool(self.config.getCanonicalName(name))
+
+    def resolve_space(self, name, field=None) -> str:
+        """The canonical name of colour space ``name``; ``field`` names the graph field in errors.
+
+        Raises
+        ------
+        ColorError
+            ``"unknown colour space 'X' in config Y; did you mean 'Z'?"``.
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).resolve_space("scene_linear")
+        'ACEScg'
+        """
+        if self.has_space(name):
+            return self.config.getCanonicalName(name)
+        prefix = f"{field}: " if field else ""
+        hint = _suggest(name, self._all_names()) if isinstance(name, str) else ""
+        raise ColorError(f"{prefix}unknown colour space {name!r} in config "
+                         f"{self.config_name}{hint}")
+
+    def is_linear(self, name) -> bool:
+        """Whether the space is scene-linear (``config.isColorSpaceLinear``); data is not."""
+        return bool(self.config.isColorSpaceLinear(self.resolve_space(name),
+                                                   ocio.REFERENCE_SPACE_SCENE))
+
+    def is_data(self, name) -> bool:
+        """Whether the space holds data (``isdata``) that colour conversions leave untouched."""
+        return bool(self.config.getColorSpace(self.resolve_space(name)).isData())
+
+    def same_space(self, a, b) -> bool:
+        """Whether two names resolve to the same colour space.
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).same_space("scene_linear", "ACEScg")
+        True
+        """
+        return self.resolve_space(a) == self.resolve_space(b)
+
+    def map_interop_name(self, oiio_name) -> str | None:
+        """Map an OpenImageIO colour space name (``oiio:ColorSpace``) to a config space, or None.
+
+        The config is asked first (names, aliases such as the interop ids ``srgb_rec709_scene``,
+        roles; with and without OIIO's ``ocio:`` prefix), then a small table of common OIIO
+        names (``sRGB``, ``linear``, ``Rec709``, ``ocio:acescct_ap1_scene``...).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> ctx.map_interop_name("sRGB"), ctx.map_interop_name("linear"), ctx.map_interop_name("x")
+        ('sRGB Encoded Rec.709 (sRGB)', 'ACEScg', None)
+        """
+        if not isinstance(oiio_name, str) or not oiio_name.strip():
+            return None
+        oiio_name = oiio_name.strip()
+        bare = oiio_name[len("ocio:"):] if oiio_name.lower().startswith("ocio:") else oiio_name
+        candidates = (oiio_name, bare) + _OIIO_NAMES.get(bare.lower(), ())
+        return next((self.config.getCanonicalName(c) for c in candidates
+                     if self.config.getCanonicalName(c)), None)
+
+    # -- processors ---------------------------------------------------------------------------
+
+    def _cached(self, key, build):
+        with self._lock:
+            proc = self._processors.get(key)
+        if proc is None:
+            try:
+                proc = self.config.getProcessor(self.context, build(), ocio.TRANSFORM_DIR_FORWARD) \
+                    .getOptimizedCPUProcessor(CPU_OPTIMIZATION)
+            except Exception as exc:
+                what = " -> ".join(str(k) for k in key[1:3])
+                raise ColorError(f"cannot build OCIO {key[0]} processor {what} in config "
+                                 f"{self.config_name}: {_first_line(exc)}") from exc
+            with self._lock:
+                self._processors[key] = proc
+        return proc
+
+    def _file_transform(self, file, direction):
+        path = str(file)
+        known = {ext.lower() for _, ext in ocio.FileTransform.getFormats()}
+        ext = os.path.splitext(path)[1].lstrip(".").lower()
+        if ext not in known:
+            raise ColorError(f"LUT file '{path}': unsupported format '.{ext}' "
+                             f"(OCIO reads {', '.join(sorted('.' + k for k in known))})")
+        try:
+            self.context.resolveFileLocation(path)
+        except Exception as exc:
+            raise ColorError(f"LUT file '{path}' not found") from exc
+        return ocio.FileTransform(src=path, interpolation=ocio.INTERP_BEST, direction=direction)
+
+    def processor(self, src, dst, look=None, file=None, direction="forward", file_space=None):
+        """A cached OCIO CPU processor from colour space ``src`` to ``dst``.
+
+        Parameters
+        ----------
+        src, dst
+            Colour spaces (names, aliases or roles).
+        look
+            Optional look name(s) (OCIO look syntax, e.g. ``"+grade, -shot"``) applied between
+            ``src`` and ``dst`` through a ``LookTransform`` (looks convert to their process space).
+        file
+            Optional LUT file (``.cube``, ``.clf``, ``.spi3d``, ``.spi1d``... any format OCIO
+            reads; found through the config search path and context variables) applied in
+            ``file_space``: ``src -> file_space -> LUT -> file_space -> dst``.
+        direction
+            ``"forward"`` or ``"inverse"`` (or the OCIO enum): inverse gives the exact inverse of
+            the forward processor, mapping ``dst`` back to ``src``.
+        file_space
+            Colour space the LUT expects and produces; defaults to ``src``.
+
+        Raises
+        ------
+        ColorError
+            Unknown space, look, LUT file or format, or both ``look`` and ``file`` given.
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> ctx.processor("ACEScg", "ACEScct") is ctx.processor("scene_linear", "ACEScct")
+        True
+        """
+        src, dst = self.resolve_space(src, "src"), self.resolve_space(dst, "dst")
+        if direction not in _DIRECTIONS:
+            raise ColorError(f"direction: expected 'forward' or 'inverse', got {direction!r}")
+        direction = _DIRECTIONS[direction]
+        if look and file:
+            raise ColorError("give a look or a LUT file, not both")
+        if look:
+            self._check_looks(look)
+            key = ("look", src, dst, str(look), direction)
+            return self._cached(key, lambda: ocio.LookTransform(
+                src=src, dst=dst, looks=str(look), direction=direction))
+        if file:
+            fspace = self.resolve_space(file_space or src, "file_space")
+            lut = self._file_transform(file, ocio.TRANSFORM_DIR_FORWARD)
+            key = ("file", src, dst, str(file), fspace, direction)
+            return self._cached(key, lambda: ocio.GroupTransform([
+                ocio.ColorSpaceTransform(src, fspace), lut, ocio.ColorSpaceTransform(fspace, dst)],
+                direction=direction))
+        key = ("space", src, dst, direction)
+        return self._cached(key, lambda: ocio.ColorSpaceTransform(src, dst, direction=direction))
+
+    def _check_looks(self, look):
+        known = list(self.config.getLookNames())
+        for part in str(look).replace("|", ",").split(","):
+            name = part.strip().lstrip("+-")
+            if name and name not in known:
+                raise ColorError(f"unknown look {name!r} in config {self.config_name}"
+                                 f"{_suggest(name, known)}")
+
+    def default_display_view(self) -> tuple:
+        """The config's default ``(display, view)``.
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).default_display_view()
+        ('sRGB - Display', 'ACES 1.0 - SDR Video')
+        """
+        display = self.config.getDefaultDisplay()
+        return display, self.config.getDefaultView(display)
+
+    def display_processor(self, src, display=None, view=None):
+        """A cached CPU processor from ``src`` to a display/view (defaults: the config's).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> [round(v, 3) for v in ctx.display_processor("ACEScg").applyRGB([0.18, 0.18, 0.18])]
+        [0.356, 0.356, 0.356]
+        """
+        src = self.resolve_space(src, "src")
+        display = display or self.config.getDefaultDisplay()
+        displays = list(self.config.getDisplays())
+        if display not in displays:
+            raise ColorError(f"unknown display {display!r} in config {self.config_name}"
+                             f"{_suggest(display, displays)}")
+        view = view or self.config.getDefaultView(display)
+        views = list(self.config.getViews(display))
+        if view not in views:
+            raise ColorError(f"unknown view {view!r} of display {display!r} in config "
+                             f"{self.config_name}{_suggest(view, views)}")
+        key = ("display", src, display, view)
+        return self._cached(key, lambda: ocio.DisplayViewTransform(src=src, display=display,
+                                                                    view=view))
+
+    # -- pixels -------------------------------------------------------------------------------
+
+    @staticmethod
+    def apply(processor, rgb) -> np.ndarray:
+        """Apply a CPU processor to ``(..., 3)`` colour through ``PackedImageDesc``; a new array.
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> ctx.apply(ctx.processor("ACEScg", "ACEScg"), np.ones((2, 2, 3))).dtype
+        dtype('float32')
+        """
+        out = np.array(rgb, dtype=np.float32, order="C", copy=True)
+        if out.ndim == 0 or out.shape[-1] != 3:
+            raise ValueError(f"expected (..., 3) colour, got shape {out.shape}")
+        flat = out.reshape(-1, 3)
+        if flat.shape[0]:
+            processor.apply(ocio.PackedImageDesc(flat, flat.shape[0], 1, 3))
+        return out
+
+    def convert(self, rgb, src, dst) -> np.ndarray:
+        """``(..., 3)`` colour converted from ``src`` to ``dst``: a float32 copy (plain copy when
+        both name the same space).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> ctx.convert(np.zeros(3), "ACEScg", "ACEScct").round(4)
+        array([0.0729, 0.0729, 0.0729], dtype=float32)
+        """
+        if self.same_space(src, dst):
+            out = np.array(rgb, dtype=np.float32, order="C", copy=True)
+            if out.ndim == 0 or out.shape[-1] != 3:
+                raise ValueError(f"expected (..., 3) colour, got shape {out.shape}")
+            return out
+        return self.apply(self.processor(src, dst), rgb)

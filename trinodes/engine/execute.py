@@ -1,0 +1,182 @@
+"""
+Graph execution
+===============
+
+A render computes, in topological order, only the nodes that the sinks (``write`` and other output
+nodes) or the requested targets need; each node once per render however many nodes consume it, and
+not at all when a node with the same content key was computed before (see :mod:`.cache`).
+
+Public API: :class:`Executor`, :class:`RenderResult`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import networkx as nx
+
+from ..errors import NodeError, TrinodesError
+from . import registry
+from .cache import MemoryCache, content_key
+from .graph import parse_ref
+from .kinds import accepts, kind_of
+from .node import RenderContext
+from .params import Params
+from .pixels import blend, mask_weight
+from .validate import build_dag
+
+__all__ = ["Executor", "RenderResult"]
+
+
+@dataclass
+class RenderResult:
+    """What a render did: the outputs of the computed targets, which nodes ran, files written."""
+
+    outputs: dict = field(default_factory=dict)
+    evaluated: list = field(default_factory=list)
+    written: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    keys: dict = field(default_factory=dict)
+
+
+class Executor:
+    """Run a validated graph with a resolved colour context."""
+
+    def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None):
+        self.graph = graph
+        self.color = color
+        self.cache = cache if cache is not None else MemoryCache()
+        self.frame = frame
+        self.progress = progress
+
+    # -- planning ------------------------------------------------------------------------------
+    def plan(self, targets=None) -> list:
+        """The node names to compute, in a deterministic topological order."""
+        dag = build_dag(self.graph)
+        if targets is None:
+            targets = [n for n, nd in self.graph.nodes.items() if registry.get(nd.op).sink]
+        needed = set(targets)
+        for t in targets:
+            needed |= nx.ancestors(dag, t)
+        return list(nx.lexicographical_topological_sort(dag.subgraph(needed)))
+
+    def keys(self, order) -> dict:
+        """Content key of every planned node."""
+        keys = {}
+        for name in order:
+            nd = self.graph.nodes[name]
+            cls = registry.get(nd.op)
+            params = self._params(cls, nd)
+            up = {port: f"{keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
+                  for port, ref in sorted(nd.inputs.items())}
+            extra = cls().key_extra(Params(params), self._ctx(name))
+            keys[name] = content_key(nd.op, params, up, self._color_id(), extra)
+        return keys
+
+    def _color_id(self) -> str:
+        return f"{self.color.cache_id}|{self.color.working_space}"
+
+    @staticmethod
+    def _params(cls, nd) -> dict:
+        values = {p.name: p.default for p in cls.all_params()}
+        values.update(nd.params)
+        return values
+
+    def _ctx(self, name) -> RenderContext:
+        return RenderContext(self.color, self.graph.base_dir, name, self.frame,
+                             graph=self.graph)
+
+    # -- running -------------------------------------------------------------------------------
+    def run(self, targets=None) -> RenderResult:
+        order = self.plan(targets)
+        keys = self.keys(order)
+        result = RenderResult(keys=keys)
+        consumers = {n: 0 for n in order}
+        for name in order:
+            for ref in self.graph.nodes[name].inputs.values():
+                consumers[parse_ref(ref)[0]] += 1
+        values = {}
+        wanted = set(targets or [])
+        for i, name in enumerate(order):
+            if self.progress:
+                self.progress(i, len(order), name)
+            values[name] = self._run_node(name, keys[name], values, result)
+            for ref in self.graph.nodes[name].inputs.values():
+                src = parse_ref(ref)[0]
+                consumers[src] -= 1
+                if consumers[src] == 0 and src not in wanted:
+                    values.pop(src, None)  # free what no later node needs
+        result.outputs = {n: values[n] for n in order if n in values and (not wanted or n in wanted)}
+        return result
+
+    def _run_node(self, name, key, values, result) -> dict:
+        nd = self.graph.nodes[name]
+        cls = registry.get(nd.op)
+        cached = None if cls.sink else self.cache.get(key)
+        if cached is not None:
+            return cached
+        node = cls()
+        p = Params(self._params(cls, nd))
+        inputs = {port: self._input_value(values, ref) for port, ref in nd.inputs.items()}
+        ctx = self._ctx(name)
+        ctx.written = result.written
+        start = time.perf_counter()
+        try:
+            outputs = node.compute(inputs, p, ctx)
+            if cls.maskable:
+                outputs = self._apply_mask(name, inputs, outputs, p)
+        except NodeError:
+            raise
+        except TrinodesError as exc:
+            raise NodeError(name, str(exc)) from exc
+        result.timings[name] = time.perf_counter() - start
+        result.evaluated.append(name)
+        result.warnings += ctx.warnings
+        self._check_outputs(name, cls, outputs)
+        if not cls.sink:
+            self.cache.put(key, outputs)
+        return outputs
+
+    @staticmethod
+    def _input_value(values, ref):
+        src, port = parse_ref(ref)
+        outs = values[src]
+        return outs[port] if port else next(iter(outs.values()))
+
+    def _apply_mask(self, name, inputs, outputs, p) -> dict:
+        before, after = inputs.get("image"), outputs.get("image")
+        if before is None or after is None:
+            return outputs
+        weight = mask_weight(inputs.get("mask"), p, after.size, name)
+        if weight is None:
+            return outputs
+        if before.size != after.size or before.pixels.shape != after.pixels.shape:
+            raise NodeError(name, "a mask needs the node's output the same size as its input")
+        base = before
+        if before.colorspace != after.colorspace:
+            base = _converted(before, after.colorspace, self.color)
+        return {**outputs, "image": after.with_pixels(blend(base.pixels, after.pixels, weight))}
+
+    @staticmethod
+    def _check_outputs(name, cls, outputs):
+        for port in cls.outputs:
+            if port.name not in outputs:
+                continue  # sinks may output nothing
+            if not accepts(port.kind, kind_of(outputs[port.name])):
+                raise TypeError(f"node {name!r} returned a {kind_of(outputs[port.name])} "
+                                f"on its {port.kind} output {port.name!r}")
+
+
+def _converted(image, space, color):
+    """``image`` with its colour converted to ``space`` (on unpremultiplied colour)."""
+    from .pixels import premultiply, unpremultiply
+
+    rgb, alpha = image.rgb, image.alpha
+    if alpha is not None:
+        rgb = unpremultiply(rgb, alpha)
+    rgb = color.convert(rgb, image.colorspace, space)
+    if alpha is not None:
+        rgb = premultiply(rgb, alpha)
+    return image.with_rgb(rgb, space)

@@ -1,0 +1,192 @@
+"""
+Node declarations
+=================
+
+One way to define a node, used by the built-in nodes and by plugins alike: a class with an ``op``
+name, typed input and output ports, typed parameters and a docstring, and one method that computes.
+
+Public API: :class:`Input`, :class:`Output`, :class:`Node`, :class:`ColorNode`,
+:class:`RenderContext`.
+
+A :class:`ColorNode` is a *point operator*: it maps unpremultiplied colour pixels ``(..., 3)`` to
+new ones, and the engine does the rest (colour space of the input, alpha, extra channels, masks and
+``mix``). Because it sees pixels only, the engine may run it on strips or tiles of an image.
+
+Examples
+--------
+>>> import numpy as np
+>>> from trinodes.engine.params import Float
+>>> class Gain(ColorNode):
+...     '''Multiply colour by a constant.'''
+...     op = "example_gain"
+...     params = (Float("gain", 1.0),)
+...     def apply(self, rgb, p, inputs, ctx):
+...         return rgb * np.float32(p.gain)
+>>> [port.name for port in Gain.all_inputs()]
+['image', 'mask']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinds import IMAGE, MASK
+from .params import Bool, Float, String
+
+__all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS"]
+
+
+@dataclass(frozen=True)
+class Input:
+    """An input port: a name, a value kind, whether it may be left unconnected."""
+
+    name: str
+    kind: str = IMAGE
+    optional: bool = False
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Output:
+    """An output port: a name and a value kind."""
+
+    name: str
+    kind: str = IMAGE
+    doc: str = ""
+
+
+#: Parameters the engine adds to every node that turns an input image into an output image.
+MASK_PARAMS = (
+    String("mask_channel", "", doc="Channel of a mask image to use (default: A, else the first)."),
+    Bool("invert_mask", False, doc="Use 1 - mask."),
+    Float("mix", 1.0, min=0.0, max=1.0, doc="Blend of the result over the input."),
+)
+MASK_INPUT = Input("mask", MASK, optional=True,
+                   doc="Where to apply the node (a mask, or an image's channel).")
+
+
+@dataclass
+class RenderContext:
+    """What a node sees while it computes: colour management, the graph folder, the node's name."""
+
+    color: object  # trinodes.color.config.ColorContext
+    base_dir: str = "."
+    node: str = ""
+    frame: int | None = None
+    warnings: list = field(default_factory=list)
+    graph: object = None
+
+    def warn(self, message: str) -> None:
+        """Record a warning for this node (reported by the command line)."""
+        self.warnings.append(f"/nodes/{self.node}: {message}")
+
+    def path(self, value: str) -> str:
+        """Resolve a relative path against the graph file's folder."""
+        import os
+
+        return value if os.path.isabs(value) else os.path.normpath(os.path.join(self.base_dir, value))
+
+
+class Node:
+    """Base class of every node.
+
+    Subclasses set ``op``, ``inputs``, ``outputs``, ``params`` and a docstring, and implement
+    :meth:`compute`. ``sink = True`` marks nodes that write something (renders compute what the sinks
+    need). ``maskable`` adds the ``mask`` input and the mask parameters (the engine applies them).
+    """
+
+    op: str = ""
+    inputs: tuple = ()
+    outputs: tuple = (Output("image"),)
+    params: tuple = ()
+    sink: bool = False
+    maskable: bool = False
+    category: str = "other"
+
+    # -- declaration ---------------------------------------------------------------------------
+    @classmethod
+    def all_inputs(cls) -> tuple:
+        return tuple(cls.inputs) + ((MASK_INPUT,) if cls.maskable else ())
+
+    @classmethod
+    def all_params(cls) -> tuple:
+        return tuple(cls.params) + (MASK_PARAMS if cls.maskable else ())
+
+    @classmethod
+    def input(cls, name):
+        return next((p for p in cls.all_inputs() if p.name == name), None)
+
+    @classmethod
+    def output(cls, name):
+        return next((p for p in cls.outputs if p.name == name), None)
+
+    @classmethod
+    def param(cls, name):
+        return next((p for p in cls.all_params() if p.name == name), None)
+
+    @classmethod
+    def describe(cls) -> dict:
+        """A JSON-able description (``trinodes nodes --json``)."""
+        return {
+            "op": cls.op,
+            "category": cls.category,
+            "doc": (cls.__doc__ or "").strip(),
+            "inputs": [{"name": p.name, "kind": p.kind, "optional": p.optional, "doc": p.doc}
+                       for p in cls.all_inputs()],
+            "outputs": [{"name": p.name, "kind": p.kind, "doc": p.doc} for p in cls.outputs],
+            "params": [p.describe() for p in cls.all_params()],
+        }
+
+    # -- behaviour -----------------------------------------------------------------------------
+    def check(self, params: dict, where: str, ctx) -> list:
+        """Cross-parameter checks beyond each parameter's own type (issues, not exceptions)."""
+        return []
+
+    def key_extra(self, params, ctx) -> str:
+        """Extra content-key material (a read node adds its file's size and time)."""
+        return ""
+
+    def compute(self, inputs: dict, p, ctx: RenderContext) -> dict:
+        """Compute the outputs ``{port: value}`` from the inputs ``{port: value}``."""
+        raise NotImplementedError
+
+
+class ColorNode(Node):
+    """A point operator on colour: implement :meth:`apply` on unpremultiplied ``(..., 3)`` pixels.
+
+    ``working_space`` (class attribute) makes the engine convert a differently tagged input to the
+    graph's working space first (the structure nodes need linear values). :meth:`output_space` says
+    what the output is tagged (by default, what the pixels were in when :meth:`apply` saw them).
+    """
+
+    inputs = (Input("image", IMAGE),)
+    outputs = (Output("image", IMAGE),)
+    maskable = True
+    working_space = False
+    category = "colour"
+
+    @classmethod
+    def all_params(cls) -> tuple:
+        premult = Bool("premult", True, doc="Unpremultiply before and premultiply after, "
+                                            "when the image has alpha.")
+        return tuple(cls.params) + (premult,) + MASK_PARAMS
+
+    def input_space(self, p, ctx, image_space: str) -> str:
+        return ctx.color.working_space if self.working_space else image_space
+
+    def output_space(self, p, ctx, input_space: str) -> str:
+        return input_space
+
+    def prepare(self, inputs: dict, p, ctx):
+        """Per-render state computed once from parameters and non-image inputs (e.g. a processor)."""
+        return None
+
+    def apply(self, rgb: np.ndarray, p, inputs: dict, ctx, state=None) -> np.ndarray:
+        raise NotImplementedError
+
+    def compute(self, inputs, p, ctx):
+        from .pixels import run_color_node
+
+        return {"image": run_color_node(self, inputs, p, ctx)}

@@ -1,0 +1,95 @@
+"""
+Pixel plumbing shared by all image nodes
+========================================
+
+Alpha (un)premultiplication, the colour-node wrapper and the mask/``mix`` blend, done once here so
+that no node re-implements them. All functions work on any slice of an image (whole frame, strip or
+tile).
+
+Public API: :func:`unpremultiply`, :func:`premultiply`, :func:`run_color_node`,
+:func:`mask_weight`, :func:`blend`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..color.image import Image, Mask
+from ..errors import NodeError
+
+__all__ = ["unpremultiply", "premultiply", "run_color_node", "color_pixels", "mask_weight", "blend"]
+
+
+def unpremultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Colour divided by alpha where alpha is not 0 (colour kept where it is 0)."""
+    a = alpha[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(a != 0, rgb / np.where(a != 0, a, 1), rgb).astype(np.float32)
+
+
+def premultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Colour times alpha where alpha is not 0 (inverse of :func:`unpremultiply`)."""
+    a = alpha[..., None]
+    return np.where(a != 0, rgb * a, rgb).astype(np.float32)
+
+
+def color_pixels(node, rgb, alpha, src_space, inputs, p, ctx, state):
+    """Run a colour node's :meth:`apply` on one slice: returns ``(rgb, output_space)``."""
+    if alpha is not None and p.premult:
+        rgb = unpremultiply(rgb, alpha)
+    else:
+        alpha = None
+    space = node.input_space(p, ctx, src_space)
+    if space != src_space:
+        rgb = ctx.color.convert(rgb, src_space, space)
+    out = np.asarray(node.apply(rgb, p, inputs, ctx, state), dtype=np.float32)
+    if alpha is not None:
+        out = premultiply(out, alpha)
+    return out, node.output_space(p, ctx, space)
+
+
+def run_color_node(node, inputs: dict, p, ctx) -> Image:
+    """Apply a :class:`~trinodes.engine.node.ColorNode` to its whole input image."""
+    image = inputs["image"]
+    state = node.prepare(inputs, p, ctx)
+    rgb, space = color_pixels(node, np.array(image.rgb), image.alpha, image.colorspace,
+                              inputs, p, ctx, state)
+    return image.with_rgb(rgb, space)
+
+
+def mask_weight(mask_value, p, size, node_name: str) -> np.ndarray | None:
+    """The per-pixel blend weight ``mask * mix`` as an ``(H, W)`` float32 array, or ``None`` for 1."""
+    mix = float(p.get("mix", 1.0))
+    if mask_value is None:
+        return None if mix == 1.0 else np.full(size[::-1], mix, np.float32)
+    if isinstance(mask_value, Mask):
+        m = mask_value.values
+    else:
+        m = _image_channel(mask_value, p.get("mask_channel", ""), node_name)
+    if (m.shape[1], m.shape[0]) != tuple(size):
+        raise NodeError(node_name, f"mask is {m.shape[1]}x{m.shape[0]} but the image is "
+                                   f"{size[0]}x{size[1]}")
+    if p.get("invert_mask", False):
+        m = 1.0 - m
+    return (m * np.float32(mix)).astype(np.float32)
+
+
+def _image_channel(image: Image, channel: str, node_name: str) -> np.ndarray:
+    if not channel:
+        channel = "A" if image.has_alpha else image.channels[0]
+    if channel not in image.channels:
+        raise NodeError(node_name, f"mask_channel {channel!r} is not one of the mask image's "
+                                   f"channels {', '.join(image.channels)}")
+    return image.pixels[:, :, image.channels.index(channel)]
+
+
+def blend(before: np.ndarray, after: np.ndarray, weight: np.ndarray | None) -> np.ndarray:
+    """``lerp(before, after, weight)`` as a select: weight 0 gives ``before`` exactly (NaN too),
+    weight 1 gives ``after`` exactly."""
+    if weight is None:
+        return after
+    w = weight[..., None] if after.ndim == weight.ndim + 1 else weight
+    with np.errstate(invalid="ignore"):
+        mixed = before + (after - before) * w
+    out = np.where(w <= 0, before, np.where(w >= 1, after, mixed))
+    return out.astype(np.float32)

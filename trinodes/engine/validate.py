@@ -1,0 +1,159 @@
+"""
+Graph validation
+================
+
+Every problem of a graph is collected before any pixel is read, each with its location
+(``/nodes/cc/params/to``): unknown ops (with close matches), unknown, missing or ill-typed
+parameters, unknown colour spaces, missing inputs, dangling references, inputs of the wrong kind and
+cycles.
+
+Public API: :func:`validate_graph`, :func:`color_context_for`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+
+import networkx as nx
+
+from ..errors import ColorError, Issue
+from . import registry
+from .graph import parse_ref
+from .kinds import accepts
+
+__all__ = ["validate_graph", "color_context_for", "build_dag"]
+
+
+class _CheckContext:
+    """What parameter checks may look at: the colour context and the graph folder."""
+
+    def __init__(self, color, base_dir):
+        self.color = color
+        self.base_dir = base_dir
+
+
+def color_context_for(graph, ocio=None, context_vars=None):
+    """Resolve the graph's OCIO config and working space (``--ocio`` > graph > ``$OCIO`` > pinned)."""
+    from ..color.config import ColorContext, resolve_config
+
+    graph_cfg = graph.color.get("config")
+    if graph_cfg and "://" not in graph_cfg and not os.path.isabs(graph_cfg):
+        graph_cfg = os.path.join(graph.base_dir, graph_cfg)
+    config, name = resolve_config(cli=ocio, graph=graph_cfg)
+    variables = dict(graph.color.get("context", {}))
+    variables.update(context_vars or {})
+    working = graph.color.get("working_space", "scene_linear")
+    return ColorContext(config, name, working_space=working, context_vars=variables)
+
+
+def validate_graph(graph, ocio=None, context_vars=None):
+    """Return ``(issues, color_context)``; the context is ``None`` when the config failed."""
+    issues = []
+    try:
+        color = color_context_for(graph, ocio=ocio, context_vars=context_vars)
+    except ColorError as exc:
+        where = "--ocio" if ocio else ("/color/config" if graph.color.get("config") else "/color")
+        issues.append(Issue(where, str(exc)))
+        color = None
+    ctx = _CheckContext(color, graph.base_dir)
+    for name, nd in graph.nodes.items():
+        issues += _node_issues(graph, name, nd, ctx)
+    issues += _cycle_issues(graph)
+    return issues, color
+
+
+def _node_issues(graph, name, nd, ctx) -> list:
+    where = f"/nodes/{name}"
+    cls = registry.get(nd.op)
+    if cls is None:
+        close = registry.suggest(nd.op)
+        hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+        return [Issue(f"{where}/op", f"unknown op {nd.op!r}{hint}")]
+    issues = _param_issues(cls, nd, where, ctx)
+    issues += _input_issues(graph, cls, nd, where)
+    if not issues:
+        try:
+            issues += cls().check(_resolved_params(cls, nd), where, ctx)
+        except Exception as exc:  # a node's own check must not crash validation
+            issues.append(Issue(where, f"check failed: {exc}"))
+    return issues
+
+
+def _resolved_params(cls, nd) -> dict:
+    values = {p.name: p.default for p in cls.all_params()}
+    values.update(nd.params)
+    return values
+
+
+def _param_issues(cls, nd, where, ctx) -> list:
+    issues = []
+    declared = {p.name: p for p in cls.all_params()}
+    for key, value in nd.params.items():
+        param = declared.get(key)
+        if param is None:
+            close = difflib.get_close_matches(key, list(declared), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            issues.append(Issue(f"{where}/params/{key}", f"unknown parameter of {cls.op!r}{hint}"))
+        else:
+            issues += param.check(value, f"{where}/params/{key}", ctx)
+    for param in declared.values():
+        if param.required and param.name not in nd.params:
+            issues.append(Issue(f"{where}/params/{param.name}", f"missing required parameter of {cls.op!r}"))
+    return issues
+
+
+def _input_issues(graph, cls, nd, where) -> list:
+    issues = []
+    for port, ref in nd.inputs.items():
+        spec = cls.input(port)
+        loc = f"{where}/inputs/{port}"
+        if spec is None:
+            ports = ", ".join(p.name for p in cls.all_inputs()) or "none"
+            issues.append(Issue(loc, f"{cls.op!r} has no input {port!r} (inputs: {ports})"))
+            continue
+        issues += _ref_issues(graph, ref, spec, loc)
+    for spec in cls.all_inputs():
+        if not spec.optional and spec.name not in nd.inputs:
+            issues.append(Issue(f"{where}/inputs/{spec.name}", f"missing required input ({spec.kind})"))
+    return issues
+
+
+def _ref_issues(graph, ref, spec, loc) -> list:
+    src, port = parse_ref(ref)
+    if src not in graph.nodes:
+        close = difflib.get_close_matches(src, list(graph.nodes), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        return [Issue(loc, f"no node named {src!r}{hint}")]
+    src_cls = registry.get(graph.nodes[src].op)
+    if src_cls is None:
+        return []  # reported at the source node
+    out = src_cls.outputs[0] if port is None and src_cls.outputs else src_cls.output(port)
+    if out is None:
+        outs = ", ".join(o.name for o in src_cls.outputs) or "none"
+        return [Issue(loc, f"node {src!r} ({src_cls.op}) has no output {port!r} (outputs: {outs})")]
+    if not accepts(spec.kind, out.kind):
+        return [Issue(loc, f"expects a {spec.kind} but {ref!r} gives a {out.kind}")]
+    return []
+
+
+def build_dag(graph) -> nx.DiGraph:
+    """The dependency graph: an edge ``src -> node`` for every input reference."""
+    dag = nx.DiGraph()
+    dag.add_nodes_from(graph.nodes)
+    for name, nd in graph.nodes.items():
+        for port, ref in nd.inputs.items():
+            src, _ = parse_ref(ref)
+            if src in graph.nodes:
+                dag.add_edge(src, name, port=port)
+    return dag
+
+
+def _cycle_issues(graph) -> list:
+    dag = build_dag(graph)
+    try:
+        cycle = nx.find_cycle(dag)
+    except nx.NetworkXNoCycle:
+        return []
+    names = [edge[0] for edge in cycle] + [cycle[0][0]]
+    return [Issue("/nodes", f"cycle: {' -> '.join(names)}")]

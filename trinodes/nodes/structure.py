@@ -1,0 +1,304 @@
+"""
+Triangular-structure nodes
+==========================
+
+The method as nodes: fit a structure to an image, read and write structure files, edit a structure,
+recolor an image from a source to a target structure, filter colours towards or away from their
+triangles, and bring out-of-gamut colours back. Every pixel node here works on linear values: an
+input tagged in another colour space is converted to the graph's working space first, and the output
+is tagged with the working space. Alpha and extra channels pass through unchanged.
+
+Public API (ops): ``fit_structure``, ``read_structure``, ``write_structure``, ``edit_structure``,
+``recolor``, ``structural_filter``, ``gamut_reproject``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..engine import (IMAGE, MASK, REQUIRED, STRUCTURE, Bool, Choice, ColorNode, ColorSpace,
+                      FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, Vector,
+                      register)
+from ..errors import Issue, StructureError
+from .io import file_identity
+
+__all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
+           "StructuralFilter", "GamutReproject", "linear_rgb"]
+
+
+def linear_rgb(image, ctx) -> np.ndarray:
+    """Unpremultiplied colour of ``image`` in the working space, ``(H, W, 3)`` float32."""
+    from ..engine.pixels import unpremultiply
+
+    rgb = image.rgb if image.alpha is None else unpremultiply(image.rgb, image.alpha)
+    return ctx.color.convert(np.array(rgb), image.colorspace, ctx.color.working_space)
+
+
+def _check_structure_space(structure, ctx):
+    """A structure fitted in another working space is an error (compared by resolved names)."""
+    if structure.working_space is None:
+        return structure
+    try:
+        theirs = ctx.color.resolve_space(structure.working_space)
+    except Exception:
+        theirs = structure.working_space
+    if theirs != ctx.color.working_space:
+        raise StructureError(f"working_space: structure is in {structure.working_space!r} but the "
+                             f"graph's working space is {ctx.color.working_space!r}")
+    return structure
+
+
+def _init_issues(value, where):
+    if value is None:
+        return []
+    if (not isinstance(value, list) or not value or not all(
+            isinstance(v, list) and len(v) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v) for v in value)):
+        return [Issue(where, "expected a list of RGB vertices, e.g. [[0.8, 0.3, 0.1], [0.1, 0.5, 0.2]]")]
+    return []
+
+
+def _edits_issues(value, where):
+    if not isinstance(value, list) or not all(isinstance(e, dict) for e in value):
+        return [Issue(where, 'expected a list of edits, e.g. [{"triangle": 0, "rotate_deg": 40}]')]
+    from ..method.edit import check_edits
+
+    return [Issue(f"{where}/{loc}" if loc else where, msg) for loc, msg in check_edits(value)]
+
+
+@register
+class FitStructure(Node):
+    """Fit a triangular structure to an image's colours (the paper's assign/rotate loop).
+
+    Each pixel is assigned to its nearest triangle by true 3-D distance and each vertex turns
+    about the illuminant axis until its triangle's plane holds the weighted mean of its colours.
+    Without ``init``, vertices come from the peaks of a chroma-weighted hue histogram. Pixels weigh
+    ``weights`` (a mask) times alpha times a chroma ramp ``min(1, r / (min_chroma L))``; non-finite
+    pixels are ignored. ``fit_extent`` also sets each vertex's radius and height to span its colours.
+    The fit's statistics go into the structure's ``meta.fit``.
+    """
+
+    op = "fit_structure"
+    category = "structure"
+    inputs = (Input("image", IMAGE), Input("weights", MASK, optional=True,
+                                           doc="Which pixels count (a mask or an image channel)."))
+    outputs = (Output("structure", STRUCTURE),)
+    params = (
+        Int("k", 3, min=1, max=16, doc="Number of triangles (ignored when init is given)."),
+        JSONValue("init", None, validator=_init_issues, doc="Initial RGB vertices (optional)."),
+        Vector("black", [0.0, 0.0, 0.0], doc="Black end of the illuminant axis."),
+        Vector("white", [1.0, 1.0, 1.0], doc="White end of the illuminant axis."),
+        Float("min_chroma", 0.02, min=0.0, max=1.0, doc="Chroma (relative to |w-b|) below which "
+              "pixels weigh less."),
+        Float("tolerance_deg", 0.01, min=1e-6, max=10.0, doc="Stop when no vertex turns more."),
+        Int("max_iterations", 100, min=1, max=10000, doc="Iteration limit."),
+        Bool("fit_extent", False, doc="Also fit each vertex's radius and height."),
+        Bool("binned", True, doc="Fit on a weighted 3-D colour histogram (fast; within 0.5 deg)."),
+        Int("bins", 64, min=8, max=256, doc="Histogram bins per axis when binned."),
+    )
+
+    def compute(self, inputs, p, ctx):
+        from ..engine.pixels import mask_weight
+        from ..method.fit import fit_structure
+        from ..method.names import vertex_names
+
+        image = inputs["image"]
+        rgb = linear_rgb(image, ctx)
+        weights = None
+        if inputs.get("weights") is not None:
+            weights = mask_weight(inputs["weights"], {"mask_channel": ""}, image.size, ctx.node)
+        if image.alpha is not None:
+            weights = image.alpha if weights is None else weights * image.alpha
+        structure = fit_structure(
+            rgb, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
+            weights=weights, min_chroma=p.min_chroma, tolerance_deg=p.tolerance_deg,
+            max_iterations=p.max_iterations, fit_extent=p.fit_extent,
+            working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+        if structure.names is None:
+            structure = structure.replace(names=vertex_names(structure.angles()))
+        for i in structure.meta.get("fit", {}).get("empty", []):
+            ctx.warn(f"triangle {i} has no colours assigned; its vertex was kept")
+        for pair in structure.meta.get("fit", {}).get("merged", []):
+            ctx.warn(f"vertices {pair[0]} and {pair[1]} ended closer than 0.1 degrees")
+        return {"structure": structure}
+
+
+@register
+class ReadStructure(Node):
+    """Read a structure file (``trinodes_structure: 1`` JSON) fitted once and reused."""
+
+    op = "read_structure"
+    category = "structure"
+    outputs = (Output("structure", STRUCTURE),)
+    params = (FilePath("path", REQUIRED, doc="Structure file; relative to the graph's folder."),)
+
+    def key_extra(self, p, ctx):
+        return file_identity(ctx.path(p.path))
+
+    def compute(self, inputs, p, ctx):
+        from ..method.structure import Structure
+
+        structure = Structure.load(ctx.path(p.path))
+        structure.validate("target")
+        return {"structure": _check_structure_space(structure, ctx)}
+
+
+@register
+class WriteStructure(Node):
+    """Write a structure file atomically, for review, versioning and reuse by other graphs."""
+
+    op = "write_structure"
+    category = "structure"
+    sink = True
+    inputs = (Input("structure", STRUCTURE),)
+    outputs = ()
+    params = (FilePath("path", REQUIRED, doc="Output .json file; relative to the graph's folder."),)
+
+    def compute(self, inputs, p, ctx):
+        path = ctx.path(p.path)
+        inputs["structure"].save(path)
+        ctx.written.append(path)
+        return {}
+
+
+@register
+class EditStructure(Node):
+    """Edit a structure: a list of edits applied in order.
+
+    Per triangle (``"triangle"``: index or name): ``rotate_deg`` (positive turns red towards
+    yellow), ``scale_radius`` (vividness; 0 desaturates fully), ``scale_height``, ``set_vertex``
+    (absolute RGB). On the axis: ``{"white": [r, g, b]}`` retints the illuminant and the vertices
+    follow it component-wise (von Kries) unless ``"keep_vertices": true``; ``{"black": [...]}``.
+    ``turns_deg`` accumulates each vertex's rotation.
+    """
+
+    op = "edit_structure"
+    category = "structure"
+    inputs = (Input("structure", STRUCTURE),)
+    outputs = (Output("structure", STRUCTURE),)
+    params = (JSONValue("edits", [], validator=_edits_issues, doc="List of edits."),)
+
+    def compute(self, inputs, p, ctx):
+        from ..method.edit import edit_structure
+
+        return {"structure": edit_structure(inputs["structure"], p.edits)}
+
+
+@register
+class Recolor(ColorNode):
+    """Recolor by moving triangles: METHOD.md's cylindrical interpolation from ``source`` to
+    ``target`` (same number of triangles). Continuous everywhere; the identity when they are equal.
+    Converts a differently tagged input to the working space first; the output is tagged with it."""
+
+    op = "recolor"
+    category = "structure"
+    working_space = True
+    inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
+
+    def prepare(self, inputs, p, ctx):
+        from ..method.recolor import recolor_warnings
+
+        source = _check_structure_space(inputs["source"], ctx).validate("source")
+        target = _check_structure_space(inputs["target"], ctx).validate("target")
+        if source.k != target.k:
+            raise StructureError(f"target has {target.k} triangles but source has {source.k}")
+        for warning in recolor_warnings(source, target):
+            ctx.warn(warning)
+        return source, target
+
+    def apply(self, rgb, p, inputs, ctx, state=None):
+        from ..method.recolor import recolor
+
+        return recolor(rgb, *state)
+
+
+@register
+class StructuralFilter(ColorNode):
+    """Scale each colour's distance to its triangle by ``factor`` (0 puts colours on their
+    triangles, 1 is the identity, above 1 spreads them). ``nearest`` is the paper's (discontinuous
+    where two triangles are equally near); ``soft`` blends all triangles with weights
+    ``exp(-d^2 / sigma^2)`` and is continuous."""
+
+    op = "structural_filter"
+    category = "structure"
+    working_space = True
+    inputs = (Input("image", IMAGE), Input("structure", STRUCTURE))
+    params = (
+        FloatOrList("factor", 1.0, min=0.0, max=100.0, doc="One number, or one per triangle."),
+        Choice("mode", "nearest", choices=("nearest", "soft"), doc="Assignment of colours."),
+        Float("sigma", 0.05, min=1e-6, max=10.0, doc="Soft mode width (working-space RGB units)."),
+    )
+
+    def prepare(self, inputs, p, ctx):
+        structure = _check_structure_space(inputs["structure"], ctx).validate("target")
+        if isinstance(p.factor, list) and len(p.factor) != structure.k:
+            raise StructureError(f"factor has {len(p.factor)} values for {structure.k} triangles")
+        return structure
+
+    def apply(self, rgb, p, inputs, ctx, state=None):
+        from ..method.filter import structural_filter
+
+        return structural_filter(rgb, state, factor=p.factor, mode=p.mode, sigma=p.sigma)
+
+
+def _aces_rgc_processor(ctx):
+    import PyOpenColorIO as ocio
+
+    aces = next((n for n in ("aces_interchange", "ACES2065-1", "lin_ap0_scene")
+                 if ctx.color.has_space(n)), None)
+    if aces is None:
+        raise StructureError("aces_rgc needs an ACES2065-1 colour space in the OCIO config")
+    work = ctx.color.working_space
+    group = ocio.GroupTransform([
+        ocio.ColorSpaceTransform(work, aces),
+        ocio.BuiltinTransform("ACES-LMT - ACES 1.3 Reference Gamut Compression"),
+        ocio.ColorSpaceTransform(aces, work),
+    ])
+    return ctx.color.config.getProcessor(group, ctx.color.context).getDefaultCPUProcessor()
+
+
+@register
+class GamutReproject(ColorNode):
+    """Bring out-of-gamut colours back into the unit cube of the working space (or of the linear
+    colour space ``gamut``). ``preserve_hue`` (default) moves a colour towards the axis point of
+    its height, keeping hue and height; ``clip`` clamps each channel; ``aces_rgc`` is OCIO's ACES
+    reference gamut compression. ``hdr`` treats only negative components as out of gamut. Colours
+    already in gamut are never changed."""
+
+    op = "gamut_reproject"
+    category = "structure"
+    working_space = True
+    params = (
+        Choice("method", "preserve_hue", choices=("preserve_hue", "clip", "aces_rgc"),
+               doc="How colours are brought back."),
+        ColorSpace("gamut", None, optional=True, doc="Linear colour space whose cube is the gamut "
+                   "(default: the working space)."),
+        Bool("hdr", False, doc="Leave values above 1 alone (scene-referred plates)."),
+        Vector("black", [0.0, 0.0, 0.0], doc="Axis black (preserve_hue)."),
+        Vector("white", [1.0, 1.0, 1.0], doc="Axis white (preserve_hue)."),
+    )
+
+    def check(self, params, where, ctx):
+        gamut = params.get("gamut")
+        if gamut and ctx.color is not None and not ctx.color.is_linear(gamut):
+            return [Issue(f"{where}/params/gamut", f"{gamut!r} is not a linear colour space")]
+        return []
+
+    def prepare(self, inputs, p, ctx):
+        if p.method == "aces_rgc":
+            return _aces_rgc_processor(ctx)
+        return ctx.color.resolve_space(p.gamut) if p.gamut else ctx.color.working_space
+
+    def apply(self, rgb, p, inputs, ctx, state=None):
+        from ..method.gamut import gamut_reproject
+
+        if p.method == "aces_rgc":
+            return ctx.color.apply(state, rgb)
+        work = ctx.color.working_space
+        if state == work:
+            return gamut_reproject(rgb, black=p.black, white=p.white, method=p.method, hdr=p.hdr)
+        there = ctx.color.convert(rgb, work, state)
+        mapped = gamut_reproject(there, black=p.black, white=p.white, method=p.method, hdr=p.hdr)
+        moved = np.any(mapped != there, axis=-1, keepdims=True)
+        # colours the mapping left alone keep their exact input values (no round-trip error)
+        return np.where(moved, ctx.color.convert(mapped, state, work), rgb)
