@@ -70,8 +70,14 @@ def cmd_validate(args) -> int:
 
 
 def cmd_render(args) -> int:
+    from .progress import Progress
+
     graph = _load(args)
-    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args))
+    progress = Progress(quiet=args.quiet)
+    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress)
+    cached = len(result.keys) - len(result.evaluated)
+    progress.finish(f"{len(result.evaluated)} nodes ({cached} from cache), "
+                    f"{len(result.written)} files written,")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.verbose:

@@ -423,6 +423,26 @@ class ColorContext:
         >>> ctx.processor("ACEScg", "ACEScct") is ctx.processor("scene_linear", "ACEScct")
         True
         """
+        key, build = self._transform_recipe(src, dst, look, file, direction, file_space)
+        return self._cached(key, build)
+
+    def transform(self, src, dst, look=None, file=None, direction="forward", file_space=None):
+        """The OCIO transform that :meth:`processor` applies (for fusing node chains)."""
+        return self._transform_recipe(src, dst, look, file, direction, file_space)[1]()
+
+    def transform_processor(self, transform):
+        """A cached CPU processor for any OCIO transform (e.g. a fused ``GroupTransform``).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> proc = ctx.transform_processor(ocio.ExponentTransform([2.0, 2.0, 2.0, 1.0]))
+        >>> ctx.apply(proc, np.array([[0.5, 0.25, 1.0]], np.float32)).tolist()
+        [[0.25, 0.0625, 1.0]]
+        """
+        return self._cached(("transform", str(transform)), lambda: transform)
+
+    def _transform_recipe(self, src, dst, look, file, direction, file_space):
         src, dst = self.resolve_space(src, "src"), self.resolve_space(dst, "dst")
         if direction not in _DIRECTIONS:
             raise ColorError(f"direction: expected 'forward' or 'inverse', got {direction!r}")
@@ -432,17 +452,17 @@ class ColorContext:
         if look:
             self._check_looks(look)
             key = ("look", src, dst, str(look), direction)
-            return self._cached(key, lambda: ocio.LookTransform(
-                src=src, dst=dst, looks=str(look), direction=direction))
+            return key, lambda: ocio.LookTransform(src=src, dst=dst, looks=str(look),
+                                                   direction=direction)
         if file:
             fspace = self.resolve_space(file_space or src, "file_space")
             lut = self._file_transform(file, ocio.TRANSFORM_DIR_FORWARD)
             key = ("file", src, dst, str(file), fspace, direction)
-            return self._cached(key, lambda: ocio.GroupTransform([
+            return key, lambda: ocio.GroupTransform([
                 ocio.ColorSpaceTransform(src, fspace), lut, ocio.ColorSpaceTransform(fspace, dst)],
-                direction=direction))
+                direction=direction)
         key = ("space", src, dst, direction)
-        return self._cached(key, lambda: ocio.ColorSpaceTransform(src, dst, direction=direction))
+        return key, lambda: ocio.ColorSpaceTransform(src, dst, direction=direction)
 
     def _check_looks(self, look):
         known = list(self.config.getLookNames())

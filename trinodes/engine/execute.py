@@ -24,7 +24,11 @@ from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
 from .pixels import blend, mask_weight
+from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag
+
+#: Images from a streamable source with at least this many pixels are processed in strips.
+DEFAULT_STREAM_PIXELS = 16 * 1024 * 1024
 
 __all__ = ["Executor", "RenderResult"]
 
@@ -39,17 +43,23 @@ class RenderResult:
     warnings: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
     keys: dict = field(default_factory=dict)
+    streamed: list = field(default_factory=list)
 
 
 class Executor:
     """Run a validated graph with a resolved colour context."""
 
-    def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None):
+    def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
+                 stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int = DEFAULT_STRIP_ROWS):
         self.graph = graph
         self.color = color
         self.cache = cache if cache is not None else MemoryCache()
         self.frame = frame
         self.progress = progress
+        self.stream_pixels = stream_pixels
+        self.strip_rows = strip_rows
+        self._instances = {}
+        self._result = None
 
     # -- planning ------------------------------------------------------------------------------
     def plan(self, targets=None) -> list:
@@ -85,48 +95,94 @@ class Executor:
         return values
 
     def _ctx(self, name) -> RenderContext:
-        return RenderContext(self.color, self.graph.base_dir, name, self.frame,
-                             graph=self.graph)
+        ctx = RenderContext(self.color, self.graph.base_dir, name, self.frame, graph=self.graph)
+        ctx.written = self._result.written if self._result is not None else []
+        return ctx
+
+    # helpers shared with the strip streamer
+    def instance(self, name):
+        if name not in self._instances:
+            self._instances[name] = registry.get(self.graph.nodes[name].op)()
+        return self._instances[name]
+
+    def params_of(self, name) -> Params:
+        nd = self.graph.nodes[name]
+        return Params(self._params(registry.get(nd.op), nd))
+
+    def context(self, name) -> RenderContext:
+        return self._ctx(name)
+
+    def note_warnings(self, ctx) -> None:
+        for w in ctx.warnings:
+            if w not in self._result.warnings:
+                self._result.warnings.append(w)
+
+    def converted(self, image, space):
+        return _converted(image, space, self.color)
+
+    def input_value(self, values, ref):
+        return self._input_value(values, ref)
+
+    def _can_stream(self, name) -> bool:
+        if self.stream_pixels is None:
+            return False
+        reader = self.instance(name).stream_reader(self.params_of(name), self._ctx(name))
+        if reader is None:
+            return False
+        with reader:
+            return reader.width * reader.height >= self.stream_pixels
 
     # -- running -------------------------------------------------------------------------------
     def run(self, targets=None) -> RenderResult:
         order = self.plan(targets)
         keys = self.keys(order)
-        result = RenderResult(keys=keys)
+        result = self._result = RenderResult(keys=keys)
+        wanted = set(targets or [])
+        regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,
+                               self._can_stream)
+        virtual = set().union(*[r.chain | {r.source} for r in regions]) if regions else set()
+        streamed = {c: r for r in regions for c in r.consumers}
+        pinned = {parse_ref(ref)[0] for n in virtual for port, ref in self.graph.nodes[n].inputs.items()
+                  if port != "image"}
         consumers = {n: 0 for n in order}
         for name in order:
             for ref in self.graph.nodes[name].inputs.values():
                 consumers[parse_ref(ref)[0]] += 1
         values = {}
-        wanted = set(targets or [])
         for i, name in enumerate(order):
             if self.progress:
                 self.progress(i, len(order), name)
-            values[name] = self._run_node(name, keys[name], values, result)
+            if name not in virtual:
+                values[name] = self._run_node(name, keys[name], values, result, streamed.get(name))
+            if self.progress:
+                self.progress(i + 1, len(order), name)
             for ref in self.graph.nodes[name].inputs.values():
                 src = parse_ref(ref)[0]
                 consumers[src] -= 1
-                if consumers[src] == 0 and src not in wanted:
+                if consumers[src] == 0 and src not in wanted and src not in pinned:
                     values.pop(src, None)  # free what no later node needs
+        result.streamed = sorted(virtual)
         result.outputs = {n: values[n] for n in order if n in values and (not wanted or n in wanted)}
         return result
 
-    def _run_node(self, name, key, values, result) -> dict:
+    def _run_node(self, name, key, values, result, region=None) -> dict:
         nd = self.graph.nodes[name]
         cls = registry.get(nd.op)
         cached = None if cls.sink else self.cache.get(key)
         if cached is not None:
             return cached
-        node = cls()
-        p = Params(self._params(cls, nd))
-        inputs = {port: self._input_value(values, ref) for port, ref in nd.inputs.items()}
+        node = self.instance(name)
+        p = self.params_of(name)
         ctx = self._ctx(name)
-        ctx.written = result.written
         start = time.perf_counter()
         try:
-            outputs = node.compute(inputs, p, ctx)
-            if cls.maskable:
-                outputs = self._apply_mask(name, inputs, outputs, p)
+            if region is not None:
+                outputs = run_stream_pass(self, region, name, values, self.strip_rows)
+            else:
+                inputs = {port: self._input_value(values, ref) for port, ref in nd.inputs.items()}
+                outputs = node.compute(inputs, p, ctx)
+                if cls.maskable:
+                    outputs = self._apply_mask(name, inputs, outputs, p)
         except NodeError:
             raise
         except TrinodesError as exc:

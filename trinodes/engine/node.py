@@ -152,6 +152,21 @@ class Node:
         """Compute the outputs ``{port: value}`` from the inputs ``{port: value}``."""
         raise NotImplementedError
 
+    # -- strip streaming (optional; see trinodes.engine.stream) --------------------------------
+    def stream_reader(self, p, ctx):
+        """A source's strip reader: a context manager with ``width``, ``height`` and
+        ``read(row, rows) -> Image``, or ``None`` when this node cannot stream."""
+        return None
+
+    def stream_writer(self, inputs: dict, p, ctx, first_strip, width: int, height: int):
+        """A sink's strip writer: a context manager with ``write(strip)`` taking strips in order."""
+        return None
+
+    def stream_accumulator(self, inputs: dict, p, ctx):
+        """An object with ``add(strip, row)`` and ``finish() -> outputs`` for a node that needs to
+        see every pixel of its ``image`` input once, but not all at the same time."""
+        return None
+
 
 class ColorNode(Node):
     """A point operator on colour: implement :meth:`apply` on unpremultiplied ``(..., 3)`` pixels.
@@ -179,12 +194,26 @@ class ColorNode(Node):
     def output_space(self, p, ctx, input_space: str) -> str:
         return input_space
 
-    def prepare(self, inputs: dict, p, ctx):
-        """Per-render state computed once from parameters and non-image inputs (e.g. a processor)."""
+    def transform(self, inputs: dict, p, ctx):
+        """The OCIO transform this node applies, if it is one (``None`` otherwise).
+
+        A node that returns a transform needs no :meth:`apply`: the engine applies it through a
+        cached CPU processor, and may fuse a chain of such nodes into a single processor.
+        ``inputs["image"]`` may be a strip of the image; only its tag and channels are meaningful.
+        """
         return None
 
+    def prepare(self, inputs: dict, p, ctx):
+        """Per-render state computed once from parameters and non-image inputs (e.g. a processor)."""
+        transform = self.transform(inputs, p, ctx)
+        return None if transform is None else ctx.color.transform_processor(transform)
+
     def apply(self, rgb: np.ndarray, p, inputs: dict, ctx, state=None) -> np.ndarray:
-        raise NotImplementedError
+        """Map unpremultiplied colour ``(..., 3)`` to new colour; by default, apply the processor
+        :meth:`prepare` made from :meth:`transform`."""
+        if state is None:
+            raise NotImplementedError(f"{type(self).__name__} defines neither apply nor transform")
+        return ctx.color.apply(state, rgb)
 
     def compute(self, inputs, p, ctx):
         from .pixels import run_color_node

@@ -41,11 +41,8 @@ class ColorSpaceNode(ColorNode):
     def output_space(self, p, ctx, input_space):
         return self._spaces(p, ctx, input_space)[1]
 
-    def prepare(self, inputs, p, ctx):
+    def transform(self, inputs, p, ctx):
         src, dst = self._spaces(p, ctx, inputs["image"].colorspace)
-        return ctx.color.processor(src, dst, look=p.look or None,
+        return ctx.color.transform(src, dst, look=p.look or None,
                                    file=ctx.path(p.file) if p.file else None,
-                                   direction=p.direction)
-
-    def apply(self, rgb, p, inputs, ctx, state=None):
-        return ctx.color.apply(state, rgb)
+                                   direction=p.direction, file_space=dst)

@@ -48,13 +48,20 @@ class Read(Node):
     def key_extra(self, p, ctx):
         return file_identity(ctx.path(p.path))
 
+    @staticmethod
+    def _part(p):
+        return int(p.part) if p.part.isdigit() else (p.part or None)
+
     def compute(self, inputs, p, ctx):
         from ..color.io import read_image
 
-        part = p.part if p.part else None
-        if part is not None and part.isdigit():
-            part = int(part)
-        return {"image": read_image(ctx.path(p.path), ctx.color, colorspace=p.colorspace, part=part)}
+        return {"image": read_image(ctx.path(p.path), ctx.color, colorspace=p.colorspace,
+                                    part=self._part(p))}
+
+    def stream_reader(self, p, ctx):
+        from ..color.io import StripReader
+
+        return StripReader(ctx.path(p.path), ctx.color, colorspace=p.colorspace, part=self._part(p))
 
 
 @register
@@ -80,15 +87,48 @@ class Write(Node):
         String("compression", "", doc="EXR/TIFF compression (e.g. zip, piz, dwaa:45, lzw)."),
     )
 
-    def compute(self, inputs, p, ctx):
-        from ..color.io import write_image
-
-        path = ctx.path(p.path)
+    @staticmethod
+    def _metadata(ctx) -> dict:
         metadata = {"trinodes:graph": json.dumps(ctx.graph.to_dict()) if ctx.graph else ""}
         if ctx.frame is not None:
             metadata["trinodes:frame"] = int(ctx.frame)
-        write_image(inputs["image"], path, ctx.color, colorspace=p.colorspace,
-                    bit_depth=None if p.bit_depth == "auto" else p.bit_depth,
-                    compression=p.compression or None, metadata=metadata)
-        ctx.written.append(path)
+        return metadata
+
+    def compute(self, inputs, p, ctx):
+        image = inputs["image"]
+        width, height = image.size
+        with self.stream_writer(inputs, p, ctx, image, width, height) as writer:
+            writer.write(image)
         return {}
+
+    def stream_writer(self, inputs, p, ctx, first_strip, width, height):
+        from ..color.io import StripWriter
+
+        x, y = first_strip.data_window[:2]
+        merged = dict(first_strip.metadata)
+        merged.update(self._metadata(ctx))
+        writer = StripWriter(ctx.path(p.path), ctx.color, width, height, first_strip.channels,
+                             p.colorspace, None if p.bit_depth == "auto" else p.bit_depth,
+                             p.compression or None, merged, (x, y, width, height),
+                             first_strip.display_window, first_strip.colorspace)
+        return _Recorded(writer, ctx)
+
+
+class _Recorded:
+    """A strip writer that records its path in the render's list of written files on success."""
+
+    def __init__(self, writer, ctx):
+        self.writer, self.ctx = writer, ctx
+
+    def __enter__(self):
+        self.writer.__enter__()
+        return self
+
+    def write(self, strip):
+        self.writer.write(strip)
+
+    def __exit__(self, *exc):
+        result = self.writer.__exit__(*exc)
+        if exc[0] is None:
+            self.ctx.written.append(self.writer.path)
+        return result
