@@ -37,6 +37,7 @@ import numpy as np
 import PyOpenColorIO as ocio
 
 from trinodes.errors import ColorError
+from trinodes.threads import parallel_rows
 
 __all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
            "ColorContext"]
@@ -510,8 +511,11 @@ class ColorContext:
     # -- pixels -------------------------------------------------------------------------------
 
     @staticmethod
-    def apply(processor, rgb) -> np.ndarray:
+    def apply(processor, rgb, threads=None) -> np.ndarray:
         """Apply a CPU processor to ``(..., 3)`` colour through ``PackedImageDesc``; a new array.
+
+        Pixels are split across ``threads`` (default: the process's thread budget,
+        :func:`trinodes.threads.get_threads`); OCIO releases the GIL while it applies.
 
         Examples
         --------
@@ -524,7 +528,8 @@ class ColorContext:
             raise ValueError(f"expected (..., 3) colour, got shape {out.shape}")
         flat = out.reshape(-1, 3)
         if flat.shape[0]:
-            processor.apply(ocio.PackedImageDesc(flat, flat.shape[0], 1, 3))
+            parallel_rows(lambda block: processor.apply(
+                ocio.PackedImageDesc(block, block.shape[0], 1, 3)), flat, threads)
         return out
 
     def convert(self, rgb, src, dst) -> np.ndarray:

@@ -24,6 +24,7 @@ from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
 from .pixels import blend, mask_weight
+from .fuse import fused_apply, plan_fusion
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag
 
@@ -50,7 +51,8 @@ class Executor:
     """Run a validated graph with a resolved colour context."""
 
     def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
-                 stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int = DEFAULT_STRIP_ROWS):
+                 stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int = DEFAULT_STRIP_ROWS,
+                 fuse: bool = True):
         self.graph = graph
         self.color = color
         self.cache = cache if cache is not None else MemoryCache()
@@ -58,6 +60,8 @@ class Executor:
         self.progress = progress
         self.stream_pixels = stream_pixels
         self.strip_rows = strip_rows
+        self.fuse = fuse
+        self.fused = {}
         self._instances = {}
         self._result = None
 
@@ -140,10 +144,13 @@ class Executor:
         wanted = set(targets or [])
         regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,
                                self._can_stream)
+        self.fused = plan_fusion(self, order, wanted) if self.fuse else {}
         virtual = set().union(*[r.chain | {r.source} for r in regions]) if regions else set()
+        fused_inner = {n for group in self.fused.values() for n in group[:-1]}
         streamed = {c: r for r in regions for c in r.consumers}
         pinned = {parse_ref(ref)[0] for n in virtual for port, ref in self.graph.nodes[n].inputs.items()
                   if port != "image"}
+        pinned |= {parse_ref(self.graph.nodes[g[0]].inputs["image"])[0] for g in self.fused.values()}
         consumers = {n: 0 for n in order}
         for name in order:
             for ref in self.graph.nodes[name].inputs.values():
@@ -152,7 +159,7 @@ class Executor:
         for i, name in enumerate(order):
             if self.progress:
                 self.progress(i, len(order), name)
-            if name not in virtual:
+            if name not in virtual and name not in fused_inner:
                 values[name] = self._run_node(name, keys[name], values, result, streamed.get(name))
             if self.progress:
                 self.progress(i + 1, len(order), name)
@@ -178,6 +185,10 @@ class Executor:
         try:
             if region is not None:
                 outputs = run_stream_pass(self, region, name, values, self.strip_rows)
+            elif name in self.fused:
+                first = self.graph.nodes[self.fused[name][0]]
+                image = self._input_value(values, first.inputs["image"])
+                outputs = {"image": fused_apply(self, self.fused[name], image)}
             else:
                 inputs = {port: self._input_value(values, ref) for port, ref in nd.inputs.items()}
                 outputs = node.compute(inputs, p, ctx)

@@ -118,6 +118,13 @@ class _StripEvaluator:
         return out
 
     def _color_strip(self, name, row, rows, memo):
+        from .fuse import fused_apply
+
+        group = self.ex.fused.get(name)
+        if group:
+            first = self.ex.graph.nodes[group[0]]
+            return fused_apply(self.ex, group, self.strip(parse_ref(first.inputs["image"])[0],
+                                                          row, rows, memo))
         nd = self.ex.graph.nodes[name]
         node, p, ctx = self.ex.instance(name), self.ex.params_of(name), self.ex.context(name)
         image = self.strip(parse_ref(nd.inputs["image"])[0], row, rows, memo)
