@@ -74,10 +74,12 @@ def cmd_render(args) -> int:
 
     graph = _load(args)
     progress = Progress(quiet=args.quiet)
-    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress)
+    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
+                          disk_cache=args.cache)
     cached = len(result.keys) - len(result.evaluated)
+    extra = f", {len(result.up_to_date)} outputs up to date" if result.up_to_date else ""
     progress.finish(f"{len(result.evaluated)} nodes ({cached} from cache), "
-                    f"{len(result.written)} files written,")
+                    f"{len(result.written)} files written{extra},")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.verbose:
@@ -203,6 +205,8 @@ COMMANDS = {
 
 
 def _render_flags(parser):
+    parser.add_argument("--cache", metavar="DIR", help="disk cache folder: re-rendering an "
+                        "unchanged graph skips outputs that are still as written")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--verbose", action="store_true", help="print per-node timings")
 

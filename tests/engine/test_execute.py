@@ -73,3 +73,17 @@ def test_read_key_follows_the_file(tmp_path):
 def test_write_leaves_no_temporary_files(tmp_path):
     simple_graph(str(tmp_path / "o.exr")).render()
     assert [p.name for p in tmp_path.iterdir()] == ["o.exr"]
+
+
+def test_disk_cache_makes_an_unchanged_rerender_skip_its_outputs(tmp_path, calls):
+    cache = str(tmp_path / "cache")
+    out = tmp_path / "o.exr"
+    first = simple_graph(str(out)).render(disk_cache=cache)
+    assert first.written == [str(out)] and calls["gain"] == 1
+    again = simple_graph(str(out)).render(disk_cache=cache)
+    assert again.evaluated == [] and again.written == [] and again.up_to_date == ["out"]
+    assert calls["gain"] == 1
+    changed = simple_graph(str(out)).with_overrides({"gain.gain": 3.0}).render(disk_cache=cache)
+    assert changed.written == [str(out)] and calls["gain"] == 2
+    out.unlink()
+    assert simple_graph(str(out)).render(disk_cache=cache).written == [str(out)]

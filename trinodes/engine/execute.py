@@ -18,7 +18,7 @@ import networkx as nx
 
 from ..errors import NodeError, TrinodesError
 from . import registry
-from .cache import MemoryCache, content_key
+from .cache import DiskCache, MemoryCache, content_key
 from .graph import parse_ref
 from .kinds import accepts, kind_of
 from .node import RenderContext
@@ -45,6 +45,7 @@ class RenderResult:
     timings: dict = field(default_factory=dict)
     keys: dict = field(default_factory=dict)
     streamed: list = field(default_factory=list)
+    up_to_date: list = field(default_factory=list)
 
 
 class Executor:
@@ -52,7 +53,7 @@ class Executor:
 
     def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
                  stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int = DEFAULT_STRIP_ROWS,
-                 fuse: bool = True):
+                 fuse: bool = True, disk_cache=None):
         self.graph = graph
         self.color = color
         self.cache = cache if cache is not None else MemoryCache()
@@ -62,6 +63,7 @@ class Executor:
         self.strip_rows = strip_rows
         self.fuse = fuse
         self.fused = {}
+        self.disk = DiskCache(disk_cache) if isinstance(disk_cache, str) else disk_cache
         self._instances = {}
         self._result = None
 
@@ -140,7 +142,15 @@ class Executor:
     def run(self, targets=None) -> RenderResult:
         order = self.plan(targets)
         keys = self.keys(order)
+        skipped = []
+        if self.disk is not None and targets is None:
+            sinks = [n for n in order if registry.get(self.graph.nodes[n].op).sink]
+            skipped = [n for n in sinks if self.disk.sink_is_current(keys[n])]
+            if skipped:
+                order = self.plan([n for n in sinks if n not in skipped]) if len(skipped) < len(sinks) else []
+                keys = {n: keys[n] for n in order}
         result = self._result = RenderResult(keys=keys)
+        result.up_to_date = skipped
         wanted = set(targets or [])
         regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,
                                self._can_stream)
@@ -176,11 +186,14 @@ class Executor:
         nd = self.graph.nodes[name]
         cls = registry.get(nd.op)
         cached = None if cls.sink else self.cache.get(key)
+        if cached is None and self.disk is not None and cls.disk_cache:
+            cached = self.disk.get(key)
         if cached is not None:
             return cached
         node = self.instance(name)
         p = self.params_of(name)
         ctx = self._ctx(name)
+        written_before = len(result.written)
         start = time.perf_counter()
         try:
             if region is not None:
@@ -204,6 +217,11 @@ class Executor:
         self._check_outputs(name, cls, outputs)
         if not cls.sink:
             self.cache.put(key, outputs)
+        if self.disk is not None:
+            if cls.sink:
+                self.disk.record_sink(key, result.written[written_before:])
+            elif cls.disk_cache:
+                self.disk.put(key, outputs)
         return outputs
 
     @staticmethod

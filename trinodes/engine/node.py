@@ -103,6 +103,7 @@ class Node:
     params: tuple = ()
     sink: bool = False
     maskable: bool = False
+    disk_cache: bool = False  # store outputs in a --cache folder (small, expensive results)
     category: str = "other"
 
     # -- declaration ---------------------------------------------------------------------------
