@@ -16,7 +16,6 @@ Examples
 """
 
 from .color.image import Image, Mask
-from .engine.graph import Graph
 from .errors import (ColorError, ImageIOError, NodeError, StructureError, TrinodesError,
                      ValidationError)
 
@@ -27,8 +26,13 @@ __all__ = ["Graph", "Image", "Mask", "Structure", "TrinodesError", "ValidationEr
 
 
 def __getattr__(name):
-    if name == "Structure":  # lazy: keeps `import trinodes` light
+    # lazy: keeps `import trinodes` light (no networkx, numba or OCIO until they are used)
+    if name == "Structure":
         from .method.structure import Structure
 
         return Structure
+    if name == "Graph":
+        from .engine.graph import Graph
+
+        return Graph
     raise AttributeError(name)

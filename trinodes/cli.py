@@ -190,6 +190,15 @@ def cmd_demo(args) -> int:
     return EXIT_OK
 
 
+def _lazy(name):
+    """A function of :mod:`trinodes.viz.commands`, imported only when called."""
+    def call(*args):
+        from .viz import commands
+
+        return getattr(commands, name)(*args)
+    return call
+
+
 #: name -> (help, function adding arguments, function running the command)
 COMMANDS = {
     "render": ("render a graph file", lambda p: (_graph_args(p), _render_flags(p)), cmd_render),
@@ -198,6 +207,10 @@ COMMANDS = {
         p.add_argument("op", nargs="*", help="only these ops"),
         p.add_argument("--json", action="store_true", help="machine-readable output")), cmd_nodes),
     "fit": ("fit a triangular structure to an image and write it", _fit_args, cmd_fit),
+    "plot": ("draw an image's colours as a point cloud (PNG)", _lazy("add_plot_args"),
+             _lazy("cmd_plot")),
+    "compare": ("labelled before/after contact sheet (PNG)", _lazy("add_compare_args"),
+                _lazy("cmd_compare")),
     "demo": ("render the bundled example on the bundled photograph", lambda p: p.add_argument(
         "-o", "--output", default="trinodes-demo", help="output folder (default ./trinodes-demo)"),
         cmd_demo),

@@ -1,0 +1,30 @@
+"""Helpers shared by the picture tests."""
+
+import os
+
+import numpy as np
+import OpenImageIO as oiio
+
+DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
+
+
+def read_png(path):
+    """``(spec, pixels)`` of a PNG file, checking that it is one."""
+    inp = oiio.ImageInput.open(str(path))
+    assert inp is not None, oiio.geterror()
+    try:
+        assert inp.format_name() == "png"
+        spec = inp.spec()
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, "uint8")
+    finally:
+        inp.close()
+    return spec, np.asarray(pixels)
+
+
+def assert_picture(path, size):
+    """A 3-channel PNG of ``size = (width, height)`` whose pixels are not blank; its pixels."""
+    spec, pixels = read_png(path)
+    assert (spec.width, spec.height) == tuple(size)
+    assert spec.nchannels == 3
+    assert pixels.reshape(-1, 3).std(axis=0).min() > 10  # not blank
+    return pixels

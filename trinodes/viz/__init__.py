@@ -1,0 +1,36 @@
+"""
+Seeing it: point clouds and contact sheets
+==========================================
+
+Pictures for looking at colour work: an image's colours as a point cloud in the working space with
+a structure's axis and triangles (:mod:`.cloud`), and labelled before/after contact sheets
+(:mod:`.sheet`). Both write ordinary PNG files, rendered off-screen (matplotlib's Agg renderer;
+no window, no network).
+
+Public API: :func:`plot_cloud`, :func:`cloud_points`, :func:`contact_sheet` (re-exported lazily),
+and the modules :mod:`.cloud`, :mod:`.sheet`, :mod:`.images` (colour-managed glue),
+:mod:`.figure` (exact-size figures, PNG writing), :mod:`.commands` (``trinodes plot`` and
+``trinodes compare``).
+
+Importing this package imports neither matplotlib nor the drawing modules; they load on first use.
+
+Examples
+--------
+>>> import trinodes.viz
+>>> trinodes.viz.plot_cloud.__module__, trinodes.viz.contact_sheet.__module__
+('trinodes.viz.cloud', 'trinodes.viz.sheet')
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["plot_cloud", "cloud_points", "contact_sheet"]
+
+_LAZY = {"plot_cloud": ".cloud", "cloud_points": ".cloud", "contact_sheet": ".sheet"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
