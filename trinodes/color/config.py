@@ -432,7 +432,10 @@ class ColorContext:
         return self._transform_recipe(src, dst, look, file, direction, file_space)[1]()
 
     def transform_processor(self, transform):
-        """A cached CPU processor for any OCIO transform (e.g. a fused ``GroupTransform``).
+        """A CPU processor for any OCIO transform (e.g. a fused ``GroupTransform``).
+
+        Not cached here (a transform's printed form rounds its values, so it is no key); callers
+        keep the processor for as long as they need it.
 
         Examples
         --------
@@ -441,7 +444,12 @@ class ColorContext:
         >>> ctx.apply(proc, np.array([[0.5, 0.25, 1.0]], np.float32)).tolist()
         [[0.25, 0.0625, 1.0]]
         """
-        return self._cached(("transform", str(transform)), lambda: transform)
+        try:
+            return self.config.getProcessor(self.context, transform, ocio.TRANSFORM_DIR_FORWARD) \
+                .getOptimizedCPUProcessor(CPU_OPTIMIZATION)
+        except Exception as exc:
+            raise ColorError(f"cannot build OCIO processor in config {self.config_name}: "
+                             f"{_first_line(exc)}") from exc
 
     def _transform_recipe(self, src, dst, look, file, direction, file_space):
         src, dst = self.resolve_space(src, "src"), self.resolve_space(dst, "dst")

@@ -63,6 +63,7 @@ class Executor:
         self.strip_rows = strip_rows
         self.fuse = fuse
         self.fused = {}
+        self.fused_processors = {}
         self.disk = DiskCache(disk_cache) if isinstance(disk_cache, str) else disk_cache
         self._instances = {}
         self._result = None

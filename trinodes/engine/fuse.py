@@ -16,6 +16,8 @@ Public API: :func:`plan_fusion`, :func:`fused_apply`.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import PyOpenColorIO as ocio
 
@@ -80,8 +82,13 @@ def _group_transform(executor, group, image_space):
 
 def fused_apply(executor, group, image: Image) -> Image:
     """Apply a fused run of nodes to an image (or a strip of one)."""
-    transform, space = _group_transform(executor, group, image.colorspace)
-    processor = executor.color.transform_processor(transform)
+    key = (tuple(group), image.colorspace)
+    if key not in executor.fused_processors:
+        transform, space = _group_transform(executor, group, image.colorspace)
+        executor.fused_processors[key] = (executor.color.transform_processor(transform), space)
+    processor, space = executor.fused_processors[key]
+    if processor.isNoOp():
+        return replace(image, colorspace=space)
     rgb, alpha = np.array(image.rgb), image.alpha
     if alpha is not None and executor.params_of(group[0]).premult:
         rgb = executor.color.apply(processor, unpremultiply(rgb, alpha))

@@ -209,6 +209,11 @@ class ColorNode(Node):
         transform = self.transform(inputs, p, ctx)
         return None if transform is None else ctx.color.transform_processor(transform)
 
+    def is_identity(self, state) -> bool:
+        """Whether the prepared node leaves every pixel as it is; the engine then passes its input
+        on bit for bit (no alpha round trip). True for a transform OCIO finds to be a no-op."""
+        return state is not None and hasattr(state, "isNoOp") and state.isNoOp()
+
     def apply(self, rgb: np.ndarray, p, inputs: dict, ctx, state=None) -> np.ndarray:
         """Map unpremultiplied colour ``(..., 3)`` to new colour; by default, apply the processor
         :meth:`prepare` made from :meth:`transform`."""

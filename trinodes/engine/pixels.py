@@ -12,6 +12,8 @@ Public API: :func:`unpremultiply`, :func:`premultiply`, :func:`run_color_node`,
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..color.image import Image, Mask
@@ -35,6 +37,8 @@ def premultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 def color_pixels(node, rgb, alpha, src_space, inputs, p, ctx, state):
     """Run a colour node's :meth:`apply` on one slice: returns ``(rgb, output_space)``."""
+    if node.is_identity(state):
+        return rgb, node.output_space(p, ctx, node.input_space(p, ctx, src_space))
     if alpha is not None and p.premult:
         rgb = unpremultiply(rgb, alpha)
     else:
@@ -52,6 +56,9 @@ def run_color_node(node, inputs: dict, p, ctx) -> Image:
     """Apply a :class:`~trinodes.engine.node.ColorNode` to its whole input image."""
     image = inputs["image"]
     state = node.prepare(inputs, p, ctx)
+    if node.is_identity(state):
+        space = node.output_space(p, ctx, node.input_space(p, ctx, image.colorspace))
+        return replace(image, colorspace=space)
     rgb, space = color_pixels(node, np.array(image.rgb), image.alpha, image.colorspace,
                               inputs, p, ctx, state)
     return image.with_rgb(rgb, space)

@@ -61,17 +61,17 @@ class PlotCloud(Node):
     def compute(self, inputs, p, ctx):
         from ..viz.cloud import DEFAULT_SIZE, DEFAULT_SIZE_TARGET, plot_cloud
         from ..viz.images import display_function, image_cloud
-        from .structure import _check_structure_space
+        from .structure import check_structure_space
 
         structure, target = inputs.get("structure"), inputs.get("target")
         if target is not None and structure is None:
             raise StructureError("a target needs the structure it is moved from "
                                  "(connect 'structure')")
         if structure is not None:
-            _check_structure_space(structure, ctx).validate(
+            check_structure_space(structure, ctx).validate(
                 "source" if target is not None else "target")
         if target is not None:
-            _check_structure_space(target, ctx).validate("target")
+            check_structure_space(target, ctx).validate("target")
         default = DEFAULT_SIZE_TARGET if target is not None else DEFAULT_SIZE
         size = (p.width, p.height or round(p.width * default[1] / default[0]))
         points = image_cloud(inputs["image"], ctx.color, p.max_points, p.seed)

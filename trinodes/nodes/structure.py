@@ -23,7 +23,7 @@ from ..errors import Issue, StructureError
 from .io import file_identity
 
 __all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
-           "StructuralFilter", "GamutReproject", "linear_rgb"]
+           "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space"]
 
 
 def linear_rgb(image, ctx) -> np.ndarray:
@@ -34,7 +34,7 @@ def linear_rgb(image, ctx) -> np.ndarray:
     return ctx.color.convert(np.array(rgb), image.colorspace, ctx.color.working_space)
 
 
-def _check_structure_space(structure, ctx):
+def check_structure_space(structure, ctx):
     """A structure fitted in another working space is an error (compared by resolved names)."""
     if structure.working_space is None:
         return structure
@@ -61,9 +61,30 @@ def _init_issues(value, where):
 def _edits_issues(value, where):
     if not isinstance(value, list) or not all(isinstance(e, dict) for e in value):
         return [Issue(where, 'expected a list of edits, e.g. [{"triangle": 0, "rotate_deg": 40}]')]
-    from ..method.edit import check_edits
+    return [Issue(where, message) for message in _dry_run_edits(value)]
 
-    return [Issue(f"{where}/{loc}" if loc else where, msg) for loc, msg in check_edits(value)]
+
+def _dry_run_edits(edits) -> list:
+    """Validate edits before any structure exists: apply them to a stand-in structure with enough
+    triangles and every name the edits use (so only index and name checks are left for render)."""
+    from ..method.edit import edit_structure
+    from ..method.structure import Structure
+
+    refs = [e.get("triangle") for e in edits]
+    names = sorted({r for r in refs if isinstance(r, str)})
+    count = max([r + 1 for r in refs if isinstance(r, int) and not isinstance(r, bool) and r >= 0]
+                + [len(names), 1])
+    count = max(count, len(names))
+    angles = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    vertices = [[0.5 + 0.3 * np.cos(a), 0.5 + 0.3 * np.cos(a - 2.1), 0.5 + 0.3 * np.cos(a + 2.1)]
+                for a in angles]
+    stand_in = Structure((0, 0, 0), (1, 1, 1), vertices,
+                         names=(names + [f"_{i}" for i in range(len(names), count)]))
+    try:
+        edit_structure(stand_in, edits)
+    except StructureError as exc:
+        return [str(exc)]
+    return []
 
 
 @register
@@ -80,6 +101,7 @@ class FitStructure(Node):
 
     op = "fit_structure"
     category = "structure"
+    disk_cache = True
     inputs = (Input("image", IMAGE), Input("weights", MASK, optional=True,
                                            doc="Which pixels count (a mask or an image channel)."))
     outputs = (Output("structure", STRUCTURE),)
@@ -140,7 +162,7 @@ class ReadStructure(Node):
 
         structure = Structure.load(ctx.path(p.path))
         structure.validate("target")
-        return {"structure": _check_structure_space(structure, ctx)}
+        return {"structure": check_structure_space(structure, ctx)}
 
 
 @register
@@ -198,8 +220,8 @@ class Recolor(ColorNode):
     def prepare(self, inputs, p, ctx):
         from ..method.recolor import recolor_warnings
 
-        source = _check_structure_space(inputs["source"], ctx).validate("source")
-        target = _check_structure_space(inputs["target"], ctx).validate("target")
+        source = check_structure_space(inputs["source"], ctx).validate("source")
+        target = check_structure_space(inputs["target"], ctx).validate("target")
         if source.k != target.k:
             raise StructureError(f"target has {target.k} triangles but source has {source.k}")
         for warning in recolor_warnings(source, target):
@@ -230,7 +252,7 @@ class StructuralFilter(ColorNode):
     )
 
     def prepare(self, inputs, p, ctx):
-        structure = _check_structure_space(inputs["structure"], ctx).validate("target")
+        structure = check_structure_space(inputs["structure"], ctx).validate("target")
         if isinstance(p.factor, list) and len(p.factor) != structure.k:
             raise StructureError(f"factor has {len(p.factor)} values for {structure.k} triangles")
         return structure
