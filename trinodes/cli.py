@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import traceback
 
@@ -260,6 +261,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("trinodes: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
     except Exception as exc:  # an internal error: a bug in trinodes
         print(f"trinodes: internal error: {type(exc).__name__}: {exc}"
               + ("" if args.debug else " (run with --debug for the traceback)"), file=sys.stderr)
