@@ -119,30 +119,105 @@ class FitStructure(Node):
         Int("bins", 64, min=8, max=256, doc="Histogram bins per axis when binned."),
     )
 
-    def compute(self, inputs, p, ctx):
+    @staticmethod
+    def _weights(image, mask, ctx, rows=None):
+        """Pixel weights: the ``weights`` mask (rows ``rows`` of it for a strip) times alpha."""
         from ..engine.pixels import mask_weight
-        from ..method.fit import fit_structure
-        from ..method.names import vertex_names
 
-        image = inputs["image"]
-        rgb = linear_rgb(image, ctx)
         weights = None
-        if inputs.get("weights") is not None:
-            weights = mask_weight(inputs["weights"], {"mask_channel": ""}, image.size, ctx.node)
+        if mask is not None:
+            size = image.size if rows is None else (image.size[0], mask.size[1])
+            weights = mask_weight(mask, {"mask_channel": ""}, size, ctx.node)
+            if rows is not None:
+                weights = weights[rows]
         if image.alpha is not None:
             weights = image.alpha if weights is None else weights * image.alpha
-        structure = fit_structure(
-            rgb, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
-            weights=weights, min_chroma=p.min_chroma, tolerance_deg=p.tolerance_deg,
+        return weights
+
+    def _fit(self, colors, weights, p, ctx, min_chroma):
+        from ..method.fit import fit_structure
+
+        return fit_structure(
+            colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
+            weights=weights, min_chroma=min_chroma, tolerance_deg=p.tolerance_deg,
             max_iterations=p.max_iterations, fit_extent=p.fit_extent,
             working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+
+    def compute(self, inputs, p, ctx):
+        image = inputs["image"]
+        weights = self._weights(image, inputs.get("weights"), ctx)
+        structure = self._fit(linear_rgb(image, ctx), weights, p, ctx, p.min_chroma)
+        return {"structure": self._finish(structure, ctx)}
+
+    def stream_accumulator(self, inputs, p, ctx):
+        return _HistogramAccumulator(self, inputs, p, ctx)
+
+    def _finish(self, structure, ctx):
+        from ..method.names import vertex_names
+
         if structure.names is None:
             structure = structure.replace(names=vertex_names(structure.angles()))
         for i in structure.meta.get("fit", {}).get("empty", []):
             ctx.warn(f"triangle {i} has no colours assigned; its vertex was kept")
         for pair in structure.meta.get("fit", {}).get("merged", []):
             ctx.warn(f"vertices {pair[0]} and {pair[1]} ended closer than 0.1 degrees")
-        return {"structure": structure}
+        return structure
+
+
+class _HistogramAccumulator:
+    """Streaming fit: a colour histogram per strip, merged, then one fit on the merged cells.
+
+    The chroma weight is applied once, per pixel, in the strip histograms; the final fit runs on
+    the cells with ``min_chroma = 0``, so no weight is applied twice. When the merged cells grow
+    large they are re-binned (same grid size), which keeps memory bounded.
+    """
+
+    MAX_POINTS = 2_000_000
+
+    def __init__(self, node, inputs, p, ctx):
+        self.node, self.mask, self.p, self.ctx = node, inputs.get("weights"), p, ctx
+        self.points, self.weights, self.count, self.pixels = [], [], 0, []
+
+    def add(self, strip, row):
+        from ..method.fit import color_histogram
+
+        rows = slice(row, row + strip.size[1]) if self.mask is not None else None
+        weights = self.node._weights(strip, self.mask, self.ctx, rows)
+        rgb = linear_rgb(strip, self.ctx)
+        if not self.p.binned:  # the exact (unbinned) fit needs every pixel
+            self.pixels.append((rgb.reshape(-1, 3), None if weights is None else weights.ravel()))
+            return
+        points, w = color_histogram(rgb, self.p.black, self.p.white,
+                                    weights=weights, min_chroma=self.p.min_chroma, bins=self.p.bins)
+        self.points.append(points)
+        self.weights.append(w)
+        self.count += len(w)
+        if self.count > self.MAX_POINTS:
+            self._compact()
+
+    def _merged(self):
+        points = np.concatenate(self.points) if self.points else np.zeros((0, 3), np.float32)
+        weights = np.concatenate(self.weights) if self.weights else np.zeros(0)
+        return points, weights
+
+    def _compact(self):
+        from ..method.fit import color_histogram
+
+        points, weights = self._merged()
+        points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
+                                          min_chroma=0.0, bins=self.p.bins)
+        self.points, self.weights, self.count = [points], [weights], len(weights)
+
+    def finish(self):
+        if self.pixels:
+            rgb = np.concatenate([px for px, _ in self.pixels])
+            masks = [w for _, w in self.pixels]
+            weights = None if masks[0] is None else np.concatenate(masks)
+            structure = self.node._fit(rgb, weights, self.p, self.ctx, self.p.min_chroma)
+            return {"structure": self.node._finish(structure, self.ctx)}
+        points, weights = self._merged()
+        structure = self.node._fit(points, weights, self.p, self.ctx, 0.0)
+        return {"structure": self.node._finish(structure, self.ctx)}
 
 
 @register
