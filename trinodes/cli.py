@@ -77,10 +77,12 @@ def cmd_render(args) -> int:
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
                           disk_cache=args.cache)
-    cached = len(result.keys) - len(result.evaluated)
-    extra = f", {len(result.up_to_date)} outputs up to date" if result.up_to_date else ""
-    progress.finish(f"{len(result.evaluated)} nodes ({cached} from cache), "
-                    f"{len(result.written)} files written{extra},")
+    parts = [f"{len(result.evaluated)} nodes"]
+    for label, names in (("from cache", result.from_cache), ("fused", result.fused),
+                         ("streamed", result.streamed), ("outputs up to date", result.up_to_date)):
+        if names:
+            parts.append(f"{len(names)} {label}")
+    progress.finish(", ".join(parts) + f"; {len(result.written)} files written,")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.verbose:

@@ -46,6 +46,13 @@ class RenderResult:
     keys: dict = field(default_factory=dict)
     streamed: list = field(default_factory=list)
     up_to_date: list = field(default_factory=list)
+    fused: list = field(default_factory=list)
+
+    @property
+    def from_cache(self) -> list:
+        """Planned nodes neither computed, fused into another nor streamed: served from a cache."""
+        done = set(self.evaluated) | set(self.fused) | set(self.streamed)
+        return [n for n in self.keys if n not in done]
 
 
 class Executor:
@@ -180,6 +187,7 @@ class Executor:
                 if consumers[src] == 0 and src not in wanted and src not in pinned:
                     values.pop(src, None)  # free what no later node needs
         result.streamed = sorted(virtual)
+        result.fused = sorted(fused_inner)
         result.outputs = {n: values[n] for n in order if n in values and (not wanted or n in wanted)}
         return result
 
