@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine import (IMAGE, MASK, REQUIRED, STRUCTURE, Bool, Choice, ColorNode, ColorSpace,
-                      FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, Vector,
-                      register)
+                      FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, String,
+                      Vector, register)
 from ..errors import Issue, StructureError
 from .io import file_identity
 
@@ -97,6 +97,13 @@ class FitStructure(Node):
     ``weights`` (a mask) times alpha times a chroma ramp ``min(1, r / (min_chroma L))``; non-finite
     pixels are ignored. ``fit_extent`` also sets each vertex's radius and height to span its colours.
     The fit's statistics go into the structure's ``meta.fit``.
+
+    ``mode`` makes a structure stable over a shot (:mod:`trinodes.sequence.shot`): ``single``
+    fits this frame; ``frames`` fits once on the pooled colours of ``reference_frames`` (its
+    upstream rendered at those frames) and holds that structure for every frame, kept in
+    ``structures`` when that names a file; ``track`` uses this frame's file of ``structures``
+    (``structure.####.json``), written by the track pre-pass of ``trinodes render --frames``,
+    which fits each frame warm-started from the previous one and smooths over time.
     """
 
     op = "fit_structure"
@@ -116,8 +123,29 @@ class FitStructure(Node):
         Int("max_iterations", 100, min=1, max=10000, doc="Iteration limit."),
         Bool("fit_extent", False, doc="Also fit each vertex's radius and height."),
         Bool("binned", True, doc="Fit on a weighted 3-D colour histogram (fast; within 0.5 deg)."),
-        Int("bins", 64, min=8, max=256, doc="Histogram bins per axis when binned."),
+        Int("bins", 64, min=8, max=160, doc="Histogram resolution when binned (hue cells = 11.25 x bins)."),
+        Choice("mode", "single", choices=("single", "frames", "track"), doc="single: fit this "
+               "frame; frames: fit once on reference_frames, hold for the shot; track: per-frame "
+               "structures of the track pre-pass."),
+        String("reference_frames", "", doc="frames mode: the frames to pool, e.g. "
+               "'1001-1100x10'."),
+        Float("smoothing", 0.8, min=0.0, max=1.0, doc="track mode: temporal smoothing (0: none, "
+              "1: the first frame's structure throughout)."),
+        FilePath("structures", None, optional=True, doc="track: per-frame files, a frame pattern "
+                 "(structure.####.json); frames: file keeping the held structure (optional)."),
     )
+
+    def check(self, params, where, ctx):
+        from ..sequence.shot import mode_issues
+
+        return mode_issues(params, where)
+
+    def key_extra(self, p, ctx):
+        if p.mode == "single":
+            return ""
+        from ..sequence.shot import MODES
+
+        return MODES[p.mode].key_extra(self, p, ctx)
 
     @staticmethod
     def _weights(image, mask, ctx, rows=None):
@@ -144,12 +172,20 @@ class FitStructure(Node):
             working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
 
     def compute(self, inputs, p, ctx):
+        if p.mode != "single":
+            from ..sequence.shot import MODES
+
+            return {"structure": MODES[p.mode].structure(self, p, ctx)}
         image = inputs["image"]
         weights = self._weights(image, inputs.get("weights"), ctx)
         structure = self._fit(linear_rgb(image, ctx), weights, p, ctx, p.min_chroma)
         return {"structure": self._finish(structure, ctx)}
 
     def stream_accumulator(self, inputs, p, ctx):
+        if p.mode != "single":
+            from ..sequence.shot import ShotAccumulator
+
+            return ShotAccumulator(self, p, ctx)
         return _HistogramAccumulator(self, inputs, p, ctx)
 
     def _finish(self, structure, ctx):

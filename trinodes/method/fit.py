@@ -1,0 +1,712 @@
+"""
+Fitting a structure to an image
+===============================
+
+The paper's "Structure Setup" as fixed by METHOD.md, "Fitting": a k-means on triangles that only
+turns each coloured vertex about the illuminant axis.
+
+Public API: :func:`fit_structure`, :func:`color_histogram`, :data:`EXTENT_RULE`,
+:data:`DEFAULT_BINS`.
+
+Pipeline
+--------
+1. The colours become a weighted point cloud. A pixel's weight is
+   ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a mask
+   ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the reference) fits
+   every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
+   axis frame, hue x radius x height (default 720 x 32 x 32: hue cells of 0.5°; radius and height
+   cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the darks,
+   over the ranges of a sample of at most 2**21 pixels, pixels outside falling in the edge
+   cells): each cell sits at the weighted mean colour of its pixels
+   and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
+   share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
+   sensitive. One numba pass (plus the range sample) builds it.
+2. Initial vertices: the user's (``init``), or automatic (below).
+3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
+   ``theta_i <- theta(m_i)`` keeping ``r_i, h_i``, until the largest move is below
+   ``tolerance_deg`` or ``max_iterations`` updates were made. Empty triangles keep their vertex.
+   Because ``r_i, h_i`` stay fixed, the nearest-triangle boundaries are not planes through the axis
+   and the plain update can cycle; see :func:`_iterate` for the safeguard (damping after 10
+   undamped updates if the largest move stops shrinking, same fixed points; giving up early, not
+   converged, once fully damped updates stop improving).
+
+Automatic initialisation
+------------------------
+Deterministic, always computed from the histogram (so binned and unbinned fits start from the same
+vertices): a circular hue histogram of the cells (720 bins of 0.5°, each cell weighing
+``weight * r``, so saturated colours count more) is smoothed with a circular Gaussian (sigma 2°);
+its local maxima are ranked by *prominence*, those under 1% of the largest are dropped as noise,
+and the ``k`` most prominent become the vertex angles. If there are fewer than ``k`` peaks, each
+missing angle is put where ``histogram * (angular distance to the angles so far)^2`` is largest.
+With ``k=None`` the number of peaks whose prominence is at least 10% of the largest is used
+(at most 8). The colours nearest in angle to each angle give that vertex's ``r`` and ``h`` by
+:data:`EXTENT_RULE` (pushed out along the ray from black to at least ``0.05 L``). Vertices are
+ordered by angle from red (0°) upwards. If two vertices end closer than 0.1°, the one with the
+smaller share is re-seeded as above and the fit continues (at most ``k`` times); remaining merges,
+and all merges of a user initialisation, are reported in ``meta["fit"]["merged"]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit, prange
+from scipy.signal import find_peaks
+
+from trinodes.errors import StructureError
+from trinodes.method.distance import assign_accumulate
+from trinodes.method.frame import AXIS_EPS, Frame
+from trinodes.method.structure import MIN_SEPARATION_DEG, Structure
+
+__all__ = ["fit_structure", "color_histogram", "EXTENT_RULE", "DEFAULT_BINS"]
+
+#: How a vertex's ``r`` and ``h`` are set from the colours ``(r, h, weight)`` of its triangle
+#: (automatic init, and ``fit_extent=True``): ``r`` is the weighted 95th percentile of their
+#: radii, ``h`` the weighted median height of the most chromatic of them (radius at or above the
+#: weighted 90th percentile). The triangle then reaches out to nearly all its colours at the
+#: lightness they have there.
+EXTENT_RULE = {"r_quantile": 0.95, "top_quantile": 0.90, "h_quantile": 0.5}
+
+_HUE_BINS = 720
+_HUE_SIGMA_DEG = 2.0
+_PEAK_PROMINENCE = 0.01  # relative to the most prominent peak; smaller ones are noise
+_AUTO_K_PROMINENCE = 0.10
+_MIN_INIT_RADIUS = 0.05  # relative to L
+_EXACT_ITERATIONS = 10  # undamped updates before the anti-cycling safeguard may act
+_STALL = 2
+_MIN_STEP = 1.0 / 32
+_GIVE_UP = 10
+_GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32 rounding)
+_RANGE_SAMPLES = 1 << 21  # pixels sampled for the histogram's radius and height range
+_AUTO_K_MAX = 8
+_EXTENT_ROUNDS = 5
+_EXTENT_TOL = 1e-4  # relative to L
+
+#: Default detail of the binned fit's histogram: ``bins=n`` means ``n * 45 // 4`` hue cells and
+#: ``n // 2`` radius and height cells, so 64 gives ``(720, 32, 32)`` (hue cells of 0.5°).
+DEFAULT_BINS = 64
+
+_MAX_CELLS = 1 << 24
+_HISTOGRAM_BYTES = 1 << 29  # all per-thread histograms together
+
+_JIT = dict(cache=True, fastmath=False)
+
+
+# --------------------------------------------------------------------------------------------
+# numba kernels: per-pixel weights, data range, weighted colour histogram
+
+
+# Kernels take the frame as one flat float64 array ``fp`` (black, u, v, a, L) and never slice
+# arrays inside their parallel loops: each array view made there costs atomic reference counts.
+
+
+@njit(inline="always", **_JIT)
+def _cylinder(px, n, fp):
+    """``(x, y, r, h)`` of pixel ``n`` in the frame ``fp`` (``x, y`` along ``u, v``)."""
+    dx = float(px[n, 0]) - fp[0]
+    dy = float(px[n, 1]) - fp[1]
+    dz = float(px[n, 2]) - fp[2]
+    x = dx * fp[3] + dy * fp[4] + dz * fp[5]
+    y = dx * fp[6] + dy * fp[7] + dz * fp[8]
+    h = dx * fp[9] + dy * fp[10] + dz * fp[11]
+    return x, y, np.sqrt(x * x + y * y), h
+
+
+@njit(inline="always", **_JIT)
+def _fast_angle(x, y):
+    """``atan2(y, x) mod 2 pi`` within 0.22°, monotonic (octant reduction, quadratic atan)."""
+    ax, ay = abs(x), abs(y)
+    hi, lo = max(ax, ay), min(ax, ay)
+    if hi == 0.0:
+        return 0.0
+    z = lo / hi
+    t = z * (0.25 * np.pi + 0.273 * (1.0 - z))  # atan(z) on [0, 1], increasing
+    if ay > ax:
+        t = 0.5 * np.pi - t
+    if x < 0.0:
+        t = np.pi - t
+    if y < 0.0:
+        t = 2.0 * np.pi - t
+    return t
+
+
+@njit(inline="always", **_JIT)
+def _signed_sqrt(x):
+    return np.sqrt(x) if x >= 0.0 else -np.sqrt(-x)
+
+
+@njit(inline="always", **_JIT)
+def _weight(m, r, h, inv_rmin):
+    """``m * min(1, r / r_min)``; 0 for a non-finite pixel or mask (``inv_rmin=0``: no ramp).
+
+    A non-finite channel always makes ``r`` or ``h`` non-finite (the frame is orthonormal).
+    """
+    if not (np.isfinite(r) and np.isfinite(h) and np.isfinite(m)) or m <= 0.0:
+        return 0.0
+    return m if inv_rmin == 0.0 else m * min(1.0, r * inv_rmin)
+
+
+@njit(parallel=True, **_JIT)
+def _weights_kernel(px, mask, has_mask, fp, inv_rmin, out):
+    for n in prange(px.shape[0]):
+        _, _, r, h = _cylinder(px, n, fp)
+        out[n] = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
+
+
+@njit(parallel=True, **_JIT)
+def _range_kernel(px, mask, has_mask, fp, inv_rmin, nchunks, stride):
+    """Per-chunk largest ``r`` and range of ``h`` of every ``stride``-th pixel that weighs."""
+    n_px = (px.shape[0] + stride - 1) // stride
+    out = np.empty((nchunks, 3))  # r max, h min, h max
+    step = (n_px + nchunks - 1) // nchunks
+    for c in prange(nchunks):
+        r_hi, h_lo, h_hi = 0.0, np.inf, -np.inf
+        for m in range(c * step, min(n_px, (c + 1) * step)):
+            n = m * stride
+            _, _, r, h = _cylinder(px, n, fp)
+            if _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin) > 0.0:
+                r_hi = max(r_hi, r)
+                h_lo = min(h_lo, h)
+                h_hi = max(h_hi, h)
+        out[c, 0] = r_hi
+        out[c, 1] = h_lo
+        out[c, 2] = h_hi
+    return out
+
+
+@njit(parallel=True, **_JIT)
+def _histogram_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks):
+    """Per-chunk ``sum w c`` and ``sum w`` of every cell of a hue x radius x height grid.
+
+    ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
+    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
+    """
+    n_px = px.shape[0]
+    n_hue, n_r, n_h = int(grid[0]), int(grid[1]), int(grid[2])
+    r_scale, h_lo, h_scale = grid[3], grid[4], grid[5]
+    hue_scale = n_hue / (2.0 * np.pi)
+    acc = np.zeros((nchunks, n_hue * n_r * n_h, 4))
+    step = (n_px + nchunks - 1) // nchunks
+    for c in prange(nchunks):
+        for n in range(c * step, min(n_px, (c + 1) * step)):
+            x, y, r, h = _cylinder(px, n, fp)
+            w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
+            if w <= 0.0:
+                continue
+            i = min(int(_fast_angle(x, y) * hue_scale), n_hue - 1)
+            j = min(int(np.sqrt(r) * r_scale), n_r - 1)
+            l = min(max(int((_signed_sqrt(h) - h_lo) * h_scale), 0), n_h - 1)
+            cell = (i * n_r + j) * n_h + l
+            acc[c, cell, 0] += w * float(px[n, 0])
+            acc[c, cell, 1] += w * float(px[n, 1])
+            acc[c, cell, 2] += w * float(px[n, 2])
+            acc[c, cell, 3] += w
+    return acc
+
+
+# --------------------------------------------------------------------------------------------
+# inputs
+
+
+class _Cloud:
+    """Weighted colours the fit runs on: ``points`` (M, 3) and ``weights`` (M,) > 0."""
+
+    def __init__(self, points, weights):
+        self.points = points
+        self.weights = weights
+
+    @property
+    def total(self):
+        return float(self.weights.sum())
+
+
+def _has_chroma(cloud, frame):
+    """Whether some colour with weight lies off the axis by more than float32 rounding."""
+    if cloud.points.shape[0] == 0 or not cloud.total > 0:
+        return False
+    _, r, _ = frame.to_cylindrical(cloud.points)
+    return bool(np.any(r > _GREY_EPS * frame.L))
+
+
+def _flatten(colors, weights):
+    """Pixels as a contiguous float32 ``(N, 3)`` array and the mask as float32 or None."""
+    px = np.asarray(colors)
+    if px.shape[-1:] != (3,) or px.ndim not in (2, 3):
+        raise StructureError(f"colors: expected an (N, 3) or (H, W, 3) array, got shape {px.shape}")
+    # float32 throughout (sums are float64): one compiled variant of every kernel
+    px = np.ascontiguousarray(px.reshape(-1, 3), dtype=np.float32)
+    if px.shape[0] == 0:
+        raise StructureError("colors: image is empty, nothing to fit")
+    if weights is None:
+        return px, None
+    mask = np.ascontiguousarray(np.asarray(weights, dtype=np.float32).reshape(-1))
+    if mask.shape[0] != px.shape[0]:
+        raise StructureError(f"weights: expected {px.shape[0]} values (one per pixel), "
+                             f"got {mask.shape[0]}")
+    return px, mask
+
+
+def _kernel_args(px, mask, frame, min_chroma):
+    r_min = min_chroma * frame.L
+    inv_rmin = 1.0 / r_min if r_min > 0 else 0.0
+    has_mask = mask is not None
+    mask = mask if has_mask else np.zeros(1, np.float32)
+    fp = np.concatenate([frame.black, frame.u, frame.v, frame.a, [frame.L]])
+    return px, mask, has_mask, fp, inv_rmin
+
+
+def _pixel_cloud(px, mask, frame, min_chroma):
+    """Every pixel that weighs something."""
+    args = _kernel_args(px, mask, frame, min_chroma)
+    w = np.empty(px.shape[0])
+    _weights_kernel(*args, w)
+    keep = np.flatnonzero(w > 0)
+    return _Cloud(px[keep], w[keep])
+
+
+def _bin_shape(bins):
+    """``(hue, radius, height)`` cell counts from an int ``n`` (see DEFAULT_BINS) or a 3-tuple."""
+    try:
+        if np.ndim(bins) == 0:
+            n = int(bins)
+            shape = np.array([n * 45 // 4, n // 2, n // 2], dtype=np.int64)
+        else:
+            shape = np.array([int(b) for b in bins], dtype=np.int64).reshape(3)
+    except (TypeError, ValueError):
+        raise StructureError(f"bins: expected an int or 3 ints, got {bins!r}") from None
+    if np.any(shape < 1):
+        raise StructureError(f"bins: expected positive cell counts, got {bins!r}")
+    if np.prod(shape) > _MAX_CELLS:
+        raise StructureError(f"bins: {bins!r} gives {int(np.prod(shape))} cells, "
+                             f"more than {_MAX_CELLS}")
+    return shape
+
+
+def _histogram_cloud(px, mask, frame, min_chroma, bins):
+    """Weighted mean colour and total weight of every occupied cell of a cylindrical grid."""
+    args = _kernel_args(px, mask, frame, min_chroma)
+    shape = _bin_shape(bins)
+    per_chunk = int(np.prod(shape)) * 32
+    nchunks = max(1, min(numba.get_num_threads(), px.shape[0], _HISTOGRAM_BYTES // per_chunk))
+    # the grid spans a sample of the pixels; the few outside fall in the edge cells
+    stride = max(1, px.shape[0] // _RANGE_SAMPLES)
+    rng = _range_kernel(*args, nchunks, stride)
+    if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
+        rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
+    r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
+    if not h_hi >= h_lo:
+        return _Cloud(np.zeros((0, 3)), np.zeros(0))
+    r_scale = shape[1] / math.sqrt(r_hi) if r_hi > 0 else 0.0
+    h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
+    h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
+    grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
+    acc = _histogram_kernel(*args, grid, nchunks)
+    acc = acc[0] if nchunks == 1 else acc.sum(axis=0)
+    occupied = np.flatnonzero(acc[:, 3] > 0)
+    cells = acc[occupied]
+    means = np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32)
+    return _Cloud(means, cells[:, 3].copy())
+
+
+def color_histogram(colors, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), weights=None,
+                    min_chroma=0.02, bins=DEFAULT_BINS):
+    """The weighted colour histogram the binned fit runs on.
+
+    Parameters
+    ----------
+    colors : array_like, shape (N, 3) or (H, W, 3)
+        Linear RGB; non-finite pixels are ignored.
+    black, white
+        The illuminant axis (for the chroma weight).
+    weights : array_like, optional
+        Mask, one value per pixel.
+    min_chroma : float
+        ``r_min / L`` of the chroma weight ``min(1, r / r_min)``.
+    bins : int
+        Cells per channel over the range of the weighted pixels.
+
+    Returns
+    -------
+    means : ndarray of float32, shape (M, 3)
+        Weighted mean colour of each occupied cell.
+    weights : ndarray, shape (M,)
+        Total pixel weight of each cell.
+
+    Examples
+    --------
+    >>> means, w = color_histogram(np.array([[1, 0, 0], [1, 0, 0], [0, 0, 1]], np.float32))
+    >>> means.tolist(), w.tolist()
+    ([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], [2.0, 1.0])
+    """
+    px, mask = _flatten(colors, weights)
+    cloud = _histogram_cloud(px, mask, Frame.from_axis(black, white), min_chroma, bins)
+    return cloud.points, cloud.weights
+
+
+# --------------------------------------------------------------------------------------------
+# small numerical helpers
+
+
+def _wrap(angle):
+    """Angle(s) wrapped into ``[-pi, pi)``."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _wquantile(values, weights, q):
+    """Weighted quantile: smallest value whose cumulative weight reaches ``q`` of the total."""
+    order = np.argsort(values)
+    cum = np.cumsum(weights[order])
+    return float(values[order[min(np.searchsorted(cum, q * cum[-1]), len(cum) - 1)]])
+
+
+def _extent(r, h, w):
+    """``(r_i, h_i)`` of a vertex spanning colours ``(r, h)`` with weights ``w`` (EXTENT_RULE)."""
+    order = np.argsort(r)
+    cum = np.cumsum(w[order])
+    at = np.searchsorted(cum, np.array([EXTENT_RULE["r_quantile"], EXTENT_RULE["top_quantile"]])
+                         * cum[-1])
+    at = np.minimum(at, len(cum) - 1)
+    top = order[at[1]:]  # the most chromatic colours
+    return float(r[order[at[0]]]), _wquantile(h[top], w[top], EXTENT_RULE["h_quantile"])
+
+
+def _extents(cloud, frame, labels, k, r, h):
+    """New ``r, h`` per triangle from its colours; empty triangles keep theirs."""
+    _, rc, hc = frame.to_cylindrical(cloud.points)
+    r, h = r.copy(), h.copy()
+    for i in range(k):  # k is small; every step inside is vectorised
+        sel = labels == i
+        if cloud.weights[sel].sum() > 0:
+            r_i, h_i = _extent(rc[sel], hc[sel], cloud.weights[sel])
+            if r_i > AXIS_EPS * frame.L:
+                r[i], h[i] = r_i, h_i
+    return r, h
+
+
+def _merged_pairs(theta):
+    sep = math.radians(MIN_SEPARATION_DEG)
+    gaps = np.abs(_wrap(theta[:, None] - theta[None, :]))
+    return [[int(j), int(i)] for i, j in zip(*np.nonzero(np.tril(gaps < sep, -1)))]
+
+
+# --------------------------------------------------------------------------------------------
+# automatic initialisation
+
+
+class _HueHistogram:
+    """Smoothed circular hue histogram (chroma-weighted) of a cloud."""
+
+    def __init__(self, cloud, frame):
+        theta, r, _ = frame.to_cylindrical(cloud.points)
+        width = 2 * np.pi / _HUE_BINS
+        idx = np.floor((theta % (2 * np.pi)) / width).astype(np.intp) % _HUE_BINS
+        raw = np.bincount(idx, weights=cloud.weights * r, minlength=_HUE_BINS)
+        offsets = np.arange(_HUE_BINS)
+        dist = np.minimum(offsets, _HUE_BINS - offsets) * width
+        kernel = np.exp(-0.5 * (dist / math.radians(_HUE_SIGMA_DEG)) ** 2)
+        smooth = np.fft.irfft(np.fft.rfft(raw) * np.fft.rfft(kernel / kernel.sum()), _HUE_BINS)
+        self.values = np.clip(smooth, 0.0, None)
+        self.centres = (offsets + 0.5) * width
+
+    def peaks(self):
+        """Peak angles and prominences, most prominent first (ties: lower angle first)."""
+        n = _HUE_BINS
+        tiled = np.tile(self.values, 3)  # circular peaks via the middle copy
+        idx, props = find_peaks(tiled, prominence=0.0)
+        middle = (idx >= n) & (idx < 2 * n)
+        idx, prom = idx[middle] - n, props["prominences"][middle]
+        keep = prom >= _PEAK_PROMINENCE * prom.max(initial=0.0)
+        idx, prom = idx[keep & (prom > 0)], prom[keep & (prom > 0)]
+        order = np.lexsort((idx, -prom))
+        return self.centres[idx[order]], prom[order]
+
+    def farthest_mass(self, chosen):
+        """The angle maximising ``histogram * distance^2`` to the ``chosen`` angles."""
+        if len(chosen) == 0:
+            return float(self.centres[np.argmax(self.values)])
+        dist = np.min(np.abs(_wrap(self.centres[:, None] - np.asarray(chosen)[None, :])), axis=1)
+        score = self.values * dist ** 2
+        best = np.argmax(score) if score.max() > 0 else np.argmax(dist)
+        return float(self.centres[best])
+
+
+def _auto_angles(hist, k):
+    angles, prom = hist.peaks()
+    if k is None:
+        k = 1 if len(prom) == 0 else int(np.sum(prom >= _AUTO_K_PROMINENCE * prom[0]))
+        k = min(max(k, 1), _AUTO_K_MAX)
+    chosen = list(angles[:k])
+    while len(chosen) < k:
+        chosen.append(hist.farthest_mass(chosen))
+    return np.sort(np.asarray(chosen) % (2 * np.pi))
+
+
+def _auto_init(cloud, frame, k, hist):
+    """Automatic vertices ``(theta, r, h)``: hue peaks, extents of the colours nearest in angle."""
+    theta = _auto_angles(hist, k)
+    tc, rc, hc = frame.to_cylindrical(cloud.points)
+    labels = np.argmin(np.abs(_wrap(tc[:, None] - theta[None, :])), axis=1)
+    r, h = _extents(cloud, frame, labels, len(theta), np.zeros(theta.shape), np.zeros(theta.shape))
+    empty = r <= 0
+    if np.any(empty):  # an angle with no colours nearby: the extent of all colours
+        r[empty], h[empty] = _extent(rc, hc, cloud.weights)
+    # a vertex nearly on the axis would only catch near-greys: push it out along its ray
+    grow = np.maximum(1.0, _MIN_INIT_RADIUS * frame.L / np.maximum(r, AXIS_EPS * frame.L))
+    return theta, r * grow, h * grow
+
+
+def _user_init(init, k, frame):
+    """``(theta, r, h)`` of user vertices (a Structure or a ``(k, 3)`` array)."""
+    verts = init.vertices if isinstance(init, Structure) else init
+    try:
+        verts = np.array(verts, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise StructureError("init: expected a Structure or a (k, 3) array of vertices") from None
+    if verts.ndim != 2 or verts.shape[1] != 3 or verts.shape[0] < 1:
+        raise StructureError(f"init: expected a (k, 3) array of vertices, got shape {verts.shape}")
+    if k is not None and k != verts.shape[0]:
+        raise StructureError(f"k: {k} does not match the {verts.shape[0]} vertices of init")
+    bad = np.flatnonzero(~np.all(np.isfinite(verts), axis=1))
+    if bad.size:
+        raise StructureError(f"init.vertices[{bad[0]}]: non-finite number")
+    theta, r, h = frame.to_cylindrical(verts)
+    on_axis = np.flatnonzero(r <= AXIS_EPS * frame.L)
+    if on_axis.size:
+        raise StructureError(f"init.vertices[{on_axis[0]}]: vertex lies on the illuminant axis")
+    return theta, r, h
+
+
+# --------------------------------------------------------------------------------------------
+# the iteration
+
+
+class _State:
+    """Vertices in cylindrical form plus the assignment statistics of the last pass."""
+
+    def __init__(self, theta, r, h):
+        self.theta, self.r, self.h = theta, r, h
+        self.iterations = 0
+        self.converged = False
+        self.labels = self.wsum = self.dsum = None
+
+
+def _assign(cloud, frame, state):
+    verts = frame.from_cylindrical(state.theta, state.r, state.h)
+    return assign_accumulate(cloud.points, cloud.weights, frame.black, frame.white, verts)
+
+
+def _moves(cloud, frame, state):
+    """The METHOD.md update of every vertex: ``wrap(theta(m_i) - theta_i)`` (0 if undefined)."""
+    _, wsum_c, wsum, _ = _assign(cloud, frame, state)
+    moves = np.zeros_like(state.theta)
+    has = np.flatnonzero(wsum > 0)
+    theta_m, r_m, _ = frame.to_cylindrical(wsum_c[has] / wsum[has, None])
+    off_axis = r_m > AXIS_EPS * frame.L  # a mean on the axis has no angle: keep the vertex
+    moves[has[off_axis]] = _wrap(theta_m[off_axis] - state.theta[has[off_axis]])
+    return moves
+
+
+def _iterate(cloud, frame, state, tolerance, max_iterations):
+    """Turn the vertices to their triangles' weighted means until they stop moving.
+
+    The update is METHOD.md's ``theta_i <- theta(m_i)``. Safeguard: the iteration can cycle
+    (the fixed ``r_i, h_i`` make the assignment boundaries non-radial, and the means jump as
+    colours change triangle), so after ``_EXACT_ITERATIONS`` updates, each time the largest move
+    fails to reach a new minimum for ``_STALL`` updates running, later updates are halved (down to
+    ``_MIN_STEP``); damping keeps the fixed points. Converged means the undamped move is below
+    ``tolerance``. If that never happens, the fit stops at ``max_iterations``, or earlier once fully
+    damped updates went ``_GIVE_UP`` updates without a new smallest move, and the vertices end
+    where that move was smallest.
+    """
+    state.converged = False
+    step, stall, since_best, best, best_theta = 1.0, 0, 0, np.inf, state.theta
+    for done in range(max_iterations):
+        moves = _moves(cloud, frame, state)
+        move = float(np.max(np.abs(moves), initial=0.0))
+        if move < best:
+            best, best_theta, stall, since_best = move, state.theta, 0, 0
+        else:
+            stall += 1
+            since_best += 1
+        if move < tolerance:
+            state.theta = state.theta + moves
+            state.iterations += 1
+            state.converged = True
+            break
+        if step == _MIN_STEP and since_best >= _GIVE_UP:
+            break
+        if done >= _EXACT_ITERATIONS and stall >= _STALL:
+            step, stall = max(step / 2, _MIN_STEP), 0
+        state.theta = state.theta + step * moves
+        state.iterations += 1
+    if not state.converged:
+        state.theta = best_theta
+    state.theta = _wrap(state.theta)
+    state.labels, _, state.wsum, state.dsum = _assign(cloud, frame, state)
+    return state
+
+
+def _fit_extent(cloud, frame, state, tolerance, max_iterations):
+    """Angular fit, then alternate extents (EXTENT_RULE) and angular fits until they settle."""
+    _iterate(cloud, frame, state, tolerance, max_iterations)
+    for _ in range(_EXTENT_ROUNDS):
+        r, h = _extents(cloud, frame, state.labels, len(state.theta), state.r, state.h)
+        change = max(np.max(np.abs(r - state.r)), np.max(np.abs(h - state.h))) / frame.L
+        state.r, state.h = r, h
+        _iterate(cloud, frame, state, tolerance, max_iterations)
+        if change < _EXTENT_TOL:
+            break
+    return state
+
+
+def _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit):
+    """Auto init only: re-seed the weaker of two merged vertices elsewhere and refit."""
+    for _ in range(len(state.theta)):
+        merged = _merged_pairs(state.theta)
+        if not merged:
+            break
+        i, j = merged[0]
+        drop = j if state.wsum[j] <= state.wsum[i] else i
+        others = np.delete(state.theta, drop)
+        state.theta = state.theta.copy()
+        state.theta[drop] = hist.farthest_mass(others)
+        fit(cloud, frame, state, tolerance, max_iterations)
+    return state
+
+
+# --------------------------------------------------------------------------------------------
+# public entry point
+
+
+def _resolve_axis(black, white, init):
+    if isinstance(init, Structure):
+        black = init.black if black is None else black
+        white = init.white if white is None else white
+    black = (0.0, 0.0, 0.0) if black is None else black
+    white = (1.0, 1.0, 1.0) if white is None else white
+    try:
+        probe = Structure(black, white, [[1.0, 0.0, 0.0]])
+        probe.validate("target")
+    except StructureError as exc:
+        raise StructureError(f"axis: {exc}") from None
+    return probe.frame
+
+
+def _check_params(k, min_chroma, tolerance_deg, max_iterations):
+    checks = {
+        "k": k is None or (isinstance(k, (int, np.integer)) and not isinstance(k, bool) and k >= 1),
+        "min_chroma": np.isfinite(min_chroma) and min_chroma >= 0,
+        "tolerance_deg": np.isfinite(tolerance_deg) and tolerance_deg >= 0,
+        "max_iterations": (isinstance(max_iterations, (int, np.integer))
+                           and not isinstance(max_iterations, bool) and max_iterations >= 1),
+    }
+    values = {"k": k, "min_chroma": min_chroma, "tolerance_deg": tolerance_deg,
+              "max_iterations": max_iterations}
+    bad = [f"{name}: invalid value {values[name]!r}" for name, ok in checks.items() if not ok]
+    if bad:
+        raise StructureError("; ".join(bad))
+
+
+def _fit_meta(state, init_kind, binned, bins, n_points):
+    total = float(state.wsum.sum())
+    share = state.wsum / total if total > 0 else np.zeros_like(state.wsum)
+    mean_d = [float(d / w) if w > 0 else None for d, w in zip(state.dsum, state.wsum)]
+    return {"iterations": int(state.iterations), "converged": bool(state.converged),
+            "share": [float(s) for s in share], "mean_distance": mean_d,
+            "empty": [int(i) for i in np.flatnonzero(state.wsum <= 0)],
+            "merged": _merged_pairs(state.theta), "init": init_kind,
+            "binned": bool(binned), "bins": _bin_shape(bins).tolist() if binned else None,
+            "points": int(n_points)}
+
+
+def fit_structure(colors, k=None, init=None, black=None, white=None, weights=None,
+                  min_chroma=0.02, tolerance_deg=0.01, max_iterations=100, fit_extent=False,
+                  working_space=None, binned=True, bins=DEFAULT_BINS) -> Structure:
+    """Fit a triangular structure to the colours of an image (METHOD.md, "Fitting").
+
+    Parameters
+    ----------
+    colors : array_like, shape (N, 3) or (H, W, 3)
+        Linear RGB of the working space, read as float32 (used without a copy when float32 and
+        C-contiguous; all sums are float64). Pixels with a non-finite channel are ignored.
+    k : int, optional
+        Number of vertices. Taken from ``init`` when given; with neither, the number of
+        prominent hue peaks (see the module docstring).
+    init : Structure or array_like of shape (k, 3), optional
+        Initial vertices (``r`` and ``h`` are kept unless ``fit_extent``). A Structure also
+        supplies the axis when ``black``/``white`` are None, and its names, meta and working space.
+        None: automatic initialisation.
+    black, white : array_like, shape (3,), optional
+        The illuminant axis; default ``(0, 0, 0) -> (1, 1, 1)`` (or that of ``init``).
+    weights : array_like, optional
+        Mask, one value per pixel (shape ``(N,)``, ``(H, W)`` or ``(H, W, 1)``). Non-finite or
+        negative values count as 0.
+    min_chroma : float
+        ``r_min / L`` of the chroma weight ``min(1, r / r_min)`` (0 disables it).
+    tolerance_deg : float
+        Stop when no vertex moved by this much (degrees) in one iteration.
+    max_iterations : int
+        Most vertex updates per angular fit (``fit_extent`` and re-seeding run several;
+        ``meta["fit"]["iterations"]`` counts them all).
+    fit_extent : bool
+        Also set each vertex's ``r`` and ``h`` so its triangle spans its colours
+        (:data:`EXTENT_RULE`), alternating with the angular fit until the extents settle.
+    working_space : str, optional
+        Resolved name of the colour space of ``colors``, recorded in the structure.
+    binned : bool
+        Fit on the weighted cylindrical colour histogram (fast; the module docstring) instead of
+        on every pixel (the reference).
+    bins : int or (int, int, int)
+        Histogram detail: ``n`` gives ``n * 45 // 4`` hue cells and ``n // 2`` radius and height
+        cells (64: 720 x 32 x 32), or the three counts. Also used by the automatic init.
+
+    Returns
+    -------
+    Structure
+        With ``meta["fit"]``: ``iterations``, ``converged``, ``share`` (weighted pixel share per
+        triangle), ``mean_distance`` (weighted mean ``d_i``, None if empty), ``empty``,
+        ``merged`` (pairs of vertices closer than 0.1°), ``init`` (``"auto"``/``"user"``),
+        ``binned``, ``bins``, ``points`` (pixels or cells fitted).
+
+    Raises
+    ------
+    StructureError
+        Empty image, no pixel with weight (all black, grey or masked out), bad ``init``/``k``.
+
+    Examples
+    --------
+    >>> rgb = np.array([[0.8, 0.2, 0.1], [0.4, 0.1, 0.05], [0.1, 0.3, 0.9]], np.float32)
+    >>> s = fit_structure(rgb, k=2)
+    >>> [round(float(a), 2) for a in np.degrees(s.angles())], s.meta["fit"]["converged"]
+    ([7.59, -133.9], True)
+    """
+    _check_params(k, min_chroma, tolerance_deg, max_iterations)
+    frame = _resolve_axis(black, white, init)
+    px, mask = _flatten(colors, weights)
+    hist_cloud = _histogram_cloud(px, mask, frame, min_chroma, bins)
+    if not _has_chroma(hist_cloud, frame):
+        raise StructureError("colors: image has no chromatic pixels to fit "
+                             "(all black or grey, non-finite or masked out)")
+    cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
+    tolerance = math.radians(tolerance_deg)
+    fit = _fit_extent if fit_extent else _iterate
+    if init is None:
+        hist = _HueHistogram(hist_cloud, frame)
+        state = _State(*_auto_init(hist_cloud, frame, k, hist))
+        fit(cloud, frame, state, tolerance, max_iterations)
+        _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit)
+    else:
+        state = _State(*_user_init(init, k, frame))
+        fit(cloud, frame, state, tolerance, max_iterations)
+
+    meta, names = {}, None
+    if isinstance(init, Structure):
+        meta, names = dict(init.meta), init.names
+        working_space = working_space if working_space is not None else init.working_space
+    meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, bins,
+                            cloud.points.shape[0])
+    vertices = frame.from_cylindrical(state.theta, state.r, state.h)
+    return Structure(frame.black, frame.white, vertices, names=names, meta=meta,
+                     working_space=working_space)
