@@ -1,0 +1,639 @@
+"""
+Structural filtering
+====================
+
+Scale the distance between every colour and its triangle (METHOD.md, "Structural filtering";
+paper, "Image Editing"): factor 0 puts every colour on its triangle, 1 is the identity and factors
+above 1 spread colours away from the structure.
+
+Public API: :func:`structural_filter`, :func:`structural_filter_reference`,
+:func:`closest_on_triangles`, :func:`nearest_index`, :func:`nearest_index_reference`,
+:data:`FILTER_MODES`, :data:`TIE_TOL`, :data:`UNROLL`.
+
+Modes (registry :data:`FILTER_MODES`, name -> function):
+
+- ``"nearest"`` (the paper): ``c' = P_i(c) + f_i (c - P_i(c))`` with ``i`` the nearest triangle
+  (ties to the lowest index); discontinuous where two triangles are equally near.
+- ``"soft"``: ``c' = sum_j w_j [P_j(c) + f_j (c - P_j(c))]`` with ``w_j`` proportional to
+  ``exp(-d_j^2 / sigma^2)``; continuous.
+
+Both are evaluated as ``c + (1 - f) (P - c)``, so factor 1 returns the input bit for bit.
+
+Kernels
+-------
+Every triangle ``(b, w, t_i)`` contains the axis, so it lies in the plane spanned by the axis ``a``
+and the direction ``e_i`` of its vertex. The closest point is found in that plane, in 2-D
+coordinates ``(h, x)`` with corners ``(0, 0)``, ``(L, 0)``, ``(h_i, r_i)``, by Ericson's region
+method made branch-free (:func:`_closest2d`); the distance adds the component along the plane's
+normal. A vertex on the axis makes a flat triangle: a segment of the axis. In float64 this agrees
+with the exact 3-D :func:`trinodes.method.distance.triangle_distance` to about 1e-12
+(:func:`closest_on_triangles`, tested).
+
+- ``nearest``: float32 SIMD kernel for up to :data:`UNROLL` triangles (padded; larger ``k`` use a
+  scalar loop). Squared distances within :data:`TIE_TOL` ``|c - b|^2`` of the smallest count as
+  ties, so that exact ties (colours nearest to the shared axis edge, black or white), which
+  differ by rounding only, go to the lowest index as METHOD.md says; the reference applies the
+  same rule to the exact distances.
+- ``soft``: float64 (the weights ``exp(-d^2/sigma^2)`` amplify errors in ``d^2`` by
+  ``1/sigma^2``), weights normalised online, scalar (``exp`` is a libm call).
+
+The kernels agree with :func:`structural_filter_reference` to 1e-5 (outside the tie band in
+``nearest`` mode, where either choice is right). NaN colours give NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+from numba import njit, prange
+
+from trinodes.errors import StructureError
+from trinodes.method.distance import triangle_distance
+from trinodes.method.frame import AXIS_EPS
+from trinodes.method.recolor import (BLOCK, CHUNK, F32, JIT, F0, F1, as_pixels, const_tuple,
+                                     frame_consts, n_chunks)
+
+__all__ = [
+    "structural_filter",
+    "structural_filter_reference",
+    "closest_on_triangles",
+    "nearest_index",
+    "nearest_index_reference",
+    "FILTER_MODES",
+    "TIE_TOL",
+    "UNROLL",
+]
+
+#: Numbers per triangle in the kernels' constant table (see :func:`_triangle_consts`).
+_TC = 11
+
+#: Squared distances within ``TIE_TOL * |c - b|^2`` of the smallest count as ties (the lowest
+#: index wins): exact ties (colours nearest to the shared axis edge, black or white) differ by
+#: rounding only, about 1e-7 relative in the float32 kernel.
+TIE_TOL = 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+# --------------------------------------------------------------------------------------------
+
+def _factors(factor, k: int) -> np.ndarray:
+    """``factor`` (a number or one per triangle) as a ``(k,)`` float64 array."""
+    if isinstance(factor, numbers.Real) and not isinstance(factor, bool):
+        f = np.full(k, float(factor))
+    else:
+        try:
+            f = np.asarray(factor, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"factor: expected a number or a list of numbers, "
+                             f"got {factor!r:.60}") from None
+        if f.size != k:
+            raise StructureError(f"factor: expected one number or {k} (one per triangle of "
+                                 f"the structure), got {f.size}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError("factor: expected finite numbers")
+    return f
+
+
+def _sigma(sigma) -> float:
+    s = float(sigma)
+    if not (math.isfinite(s) and s > 0.0):
+        raise ValueError(f"sigma: expected a positive number, got {sigma!r}")
+    return s
+
+
+# --------------------------------------------------------------------------------------------
+# Constants and the closest point (numba)
+# --------------------------------------------------------------------------------------------
+
+def _triangle_consts(structure) -> np.ndarray:
+    """Flat float64 table, ``_TC`` numbers per triangle.
+
+    ``[cos t, sin t, h_i, r_i, lo, 1/|T|^2, 1/|T-W|^2, e_x, e_y, e_z, hi]`` with ``t`` the vertex
+    angle and ``e`` its unit direction in RGB. For a flat triangle (vertex on the axis) ``r_i`` is 0
+    and ``[lo, hi]`` is its extent along the axis (``hi > 0``, the flag the kernel reads); for the
+    others ``lo = hi = 0``.
+    """
+    fr = structure.frame
+    th, r, h = fr.to_cylindrical(np.asarray(structure.vertices, dtype=np.float64))
+    rows = np.zeros((th.size, _TC))
+    for i in range(th.size):
+        flat = r[i] <= AXIS_EPS * fr.L
+        ri = 0.0 if flat else r[i]
+        e = math.cos(th[i]) * fr.u + math.sin(th[i]) * fr.v
+        len_bt = h[i] ** 2 + ri ** 2
+        len_wt = (h[i] - fr.L) ** 2 + ri ** 2
+        rows[i] = (math.cos(th[i]), math.sin(th[i]), h[i], ri,
+                   min(0.0, h[i]) if flat else 0.0,
+                   1.0 / len_bt if len_bt > 0 else 0.0, 1.0 / len_wt if len_wt > 0 else 0.0,
+                   e[0], e[1], e[2], max(fr.L, h[i]) if flat else 0.0)
+    return rows.reshape(-1)
+
+
+@njit(inline="always", **JIT)
+def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
+    """Closest point ``(qh, qx)`` to ``(ph, px)`` on the 2-D triangle B=(0,0), W=(L,0), T=(ht, rt).
+
+    Branch-free version of Ericson's region method (*Real-Time Collision Detection*, 5.1.5):
+    the Voronoi region is told by signs of dot products (first-order quantities, so a float32
+    result is accurate to rounding; comparing squared distances of candidates would not be) and
+    the point is projected on that feature. A flat triangle (``hi > 0``: vertex on the axis) is
+    the axis segment ``[lo, hi]``. ``zero``, ``one`` fix the precision (float32 or float64).
+    """
+    d1 = L * ph                                     # ab.ap
+    d2 = ht * ph + rt * px                          # ac.ap
+    d3 = d1 - L * L                                 # ab.bp
+    d4 = d2 - ht * L                                # ac.bp
+    d5 = d1 - L * ht                                # ab.cp
+    d6 = d2 - (ht * ht + rt * rt)                   # ac.cp
+    vc = d1 * d4 - d3 * d2
+    vb = d5 * d2 - d1 * d6
+    va = d3 * d6 - d5 * d4
+    on_axis = (((d1 <= zero) & (d2 <= zero)) | ((d3 >= zero) & (d4 <= d3))
+               | ((vc <= zero) & (d1 >= zero) & (d3 <= zero)))
+    on_bt = ((d6 >= zero) & (d5 <= d6)) | ((vb <= zero) & (d2 >= zero) & (d6 <= zero))
+    on_wt = (va <= zero) & (d4 - d3 >= zero) & (d5 - d6 >= zero)
+    t_bt = min(max(d2 * inv_bt, zero), one)
+    t_wt = min(max((d4 - d3) * inv_wt, zero), one)
+    qh = ph                                          # inside
+    qx = px
+    qh = L + t_wt * (ht - L) if on_wt else qh
+    qx = t_wt * rt if on_wt else qx
+    qh = t_bt * ht if on_bt else qh
+    qx = t_bt * rt if on_bt else qx
+    qh = min(max(ph, zero), L) if on_axis else qh
+    qx = zero if on_axis else qx
+    flat = hi > zero
+    qh = min(max(ph, lo), hi) if flat else qh
+    qx = zero if flat else qx
+    return qh, qx
+
+
+@njit(inline="always", **JIT)
+def _tri32(X, Y, h, fs, L, tc, j):
+    """Closest point ``P - b`` (RGB) on triangle ``j`` and ``|c - P|^2``, float32.
+
+    ``(X, Y, h)`` are the frame coordinates ``(c - b).u``, ``(c - b).v``, ``(c - b).a``; ``fs``
+    the frame constants, ``tc`` the triangle table (see :func:`_triangle_consts`).
+    """
+    o = _TC * j
+    cos_t, sin_t = F32(tc[o]), F32(tc[o + 1])
+    xp = cos_t * X + sin_t * Y                      # in-plane, along the vertex direction
+    yp = cos_t * Y - sin_t * X                      # along the plane's normal
+    qh, qx = _closest2d(h, xp, L, F32(tc[o + 2]), F32(tc[o + 3]), F32(tc[o + 5]),
+                        F32(tc[o + 6]), F32(tc[o + 4]), F32(tc[o + 10]), F0, F1)
+    d2 = (h - qh) * (h - qh) + (xp - qx) * (xp - qx) + yp * yp
+    return (qh * F32(fs[9]) + qx * F32(tc[o + 7]), qh * F32(fs[10]) + qx * F32(tc[o + 8]),
+            qh * F32(fs[11]) + qx * F32(tc[o + 9]), d2)
+
+
+@njit(inline="always", **JIT)
+def _tri64(X, Y, h, fs, L, tc, j):
+    """:func:`_tri32` in float64 (soft weights need accurate squared distances)."""
+    o = _TC * j
+    xp = tc[o] * X + tc[o + 1] * Y
+    yp = tc[o] * Y - tc[o + 1] * X
+    qh, qx = _closest2d(h, xp, L, tc[o + 2], tc[o + 3], tc[o + 5], tc[o + 6], tc[o + 4],
+                        tc[o + 10], 0.0, 1.0)
+    d2 = (h - qh) * (h - qh) + (xp - qx) * (xp - qx) + yp * yp
+    return (qh * fs[9] + qx * tc[o + 7], qh * fs[10] + qx * tc[o + 8],
+            qh * fs[11] + qx * tc[o + 9], d2)
+
+
+@njit(inline="always", **JIT)
+def _coords32(c0, c1, c2, fs):
+    """float32 frame coordinates ``(X, Y, h)`` of a pixel, and ``c - b``."""
+    dx = c0 - F32(fs[0])
+    dy = c1 - F32(fs[1])
+    dz = c2 - F32(fs[2])
+    return (dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5]),
+            dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8]),
+            dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11]), dx, dy, dz)
+
+
+@njit(inline="always", **JIT)
+def _coords64(c0, c1, c2, fs):
+    """float64 frame coordinates ``(X, Y, h)`` of a pixel, and ``c - b``."""
+    dx = np.float64(c0) - fs[0]
+    dy = np.float64(c1) - fs[1]
+    dz = np.float64(c2) - fs[2]
+    return (dx * fs[3] + dy * fs[4] + dz * fs[5], dx * fs[6] + dy * fs[7] + dz * fs[8],
+            dx * fs[9] + dy * fs[10] + dz * fs[11], dx, dy, dz)
+
+
+@njit(inline="always", **JIT)
+def _nearer(state, X, Y, h, fs, L, tc, g, j, tol):
+    """Fold triangle ``j`` into ``state = (best d^2, P - b, 1 - f)`` (if nearer by ``tol``)."""
+    best, Px, Py, Pz, G = state
+    qx, qy, qz, d2 = _tri32(X, Y, h, fs, L, tc, j)
+    take = d2 < best - tol                          # ties (within tol) go to the lowest index
+    return ((d2 if take else best), (qx if take else Px), (qy if take else Py),
+            (qz if take else Pz), (F32(g[j]) if take else G))
+
+
+@njit(inline="always", **JIT)
+def _nearest_start(px, n, fs, tie):
+    """Frame coordinates of pixel ``n``, its tie tolerance and the empty nearest-state."""
+    X, Y, h, dx, dy, dz = _coords32(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+    tol = tie * (X * X + Y * Y + h * h)
+    return X, Y, h, dx, dy, dz, tol, (F32(np.inf), F0, F0, F0, F0)
+
+
+@njit(inline="always", **JIT)
+def _nearest_store(px, out, n, st, dx, dy, dz):
+    """``c' = c + (1 - f) (P - c)`` from the final nearest-state."""
+    _, Px, Py, Pz, G = st
+    out[3 * n] = px[3 * n] + G * (Px - dx)
+    out[3 * n + 1] = px[3 * n + 1] + G * (Py - dy)
+    out[3 * n + 2] = px[3 * n + 2] + G * (Pz - dz)
+
+
+@njit(**JIT)
+def _nearest_fused(px, out, fs, L, tc, g, tie):
+    """Nearest mode on one block of up to four triangles (tuples ``tc``, ``g``), state in registers.
+
+    The four triangles are written out as calls (inlined by numba, so there is no loop for LLVM
+    to fail to unroll) and the pixel loop vectorises.
+    """
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, tol)
+        _nearest_store(px, out, n, st, dx, dy, dz)
+
+
+@njit(**JIT)
+def _nearest_group(px, src, dst, fs, L, tc, g, tie):
+    """Fold four triangles (tuples ``tc``, ``g``) into the nearest-state of every pixel.
+
+    ``src``/``dst`` hold the state ``(best d^2, P - b, 1 - f)`` interleaved, 5 numbers per
+    pixel. The four triangles are written out as calls (inlined by numba, so there is no loop for
+    LLVM to fail to unroll) and the pixel loop vectorises.
+    """
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz, tol, _ = _nearest_start(px, n, fs, tie)
+        st = (src[5 * n], src[5 * n + 1], src[5 * n + 2], src[5 * n + 3], src[5 * n + 4])
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, tol)
+        dst[5 * n], dst[5 * n + 1], dst[5 * n + 2], dst[5 * n + 3], dst[5 * n + 4] = st
+
+
+@njit(**JIT)
+def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, S):
+    """Nearest mode on one block: one group of four triangles (fused), or two.
+
+    With two groups the state goes through ``S``, ``(2, 5 BLOCK)`` float32 scratch
+    (double-buffered: a select written back in place would become a masked store, slow on some
+    CPUs).
+    """
+    if n_groups == 1:
+        _nearest_fused(px, out, fs, L, tc0, g0, tie)
+        return
+    m = px.shape[0] // 3
+    A, B = S[0], S[1]
+    for n in range(m):
+        A[5 * n] = np.inf
+        A[5 * n + 1] = F0
+        A[5 * n + 2] = F0
+        A[5 * n + 3] = F0
+        A[5 * n + 4] = F0
+    _nearest_group(px, A, B, fs, L, tc0, g0, tie)
+    _nearest_group(px, B, A, fs, L, tc1, g1, tie)
+    st = A
+    for n in range(m):
+        _nearest_store(px, out, n, (st[5 * n], st[5 * n + 1], st[5 * n + 2], st[5 * n + 3],
+                                    st[5 * n + 4]),
+                       px[3 * n] - F32(fs[0]), px[3 * n + 1] - F32(fs[1]),
+                       px[3 * n + 2] - F32(fs[2]))
+
+
+@njit(**JIT)
+def _nearest_block_any(px, out, fs, L, tc, g, tie):
+    """Nearest mode on one block, any number of triangles (arrays; a plain, scalar loop)."""
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
+        for j in range(len(g)):
+            st = _nearer(st, X, Y, h, fs, L, tc, g, j, tol)
+        _nearest_store(px, out, n, st, dx, dy, dz)
+
+
+@njit(**JIT)
+def _soft_block(px, out, fs, L, tc, g, inv_s2):
+    """Soft mode on one block, float64, weights normalised online (``exp`` is a libm call)."""
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz = _coords64(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+        low = np.inf
+        wsum = Ax = Ay = Az = 0.0
+        for j in range(len(g)):
+            qx, qy, qz, d2 = _tri64(X, Y, h, fs, L, tc, j)
+            new_low = min(low, d2)
+            keep = math.exp((new_low - low) * inv_s2) if wsum > 0.0 else 0.0
+            w = math.exp((new_low - d2) * inv_s2)
+            low = new_low
+            gw = w * g[j]
+            wsum = wsum * keep + w
+            Ax = Ax * keep + gw * (qx - dx)
+            Ay = Ay * keep + gw * (qy - dy)
+            Az = Az * keep + gw * (qz - dz)
+        inv = 1.0 / wsum
+        out[3 * n] = px[3 * n] + Ax * inv
+        out[3 * n + 1] = px[3 * n + 1] + Ay * inv
+        out[3 * n + 2] = px[3 * n + 2] + Az * inv
+
+
+@njit(parallel=True, **JIT)
+def _nearest_kernel(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, n_blocks, n_chunk):
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        S = np.empty((2, 5 * BLOCK), dtype=np.float32)
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _nearest_block(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc0, g0, tc1, g1,
+                           n_groups, tie, S)
+
+
+@njit(parallel=True, **JIT)
+def _nearest_kernel_any(px, out, fs, L, tc, g, tie, n_blocks, n_chunk):
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _nearest_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g, tie)
+
+
+@njit(parallel=True, **JIT)
+def _soft_kernel(px, out, fs, L, tc, g, inv_s2, n_blocks, n_chunk):
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _soft_block(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g, inv_s2)
+
+
+@njit(**JIT)
+def _closest_kernel(px, fs, L, tc, P, d):
+    """``P[j, n]`` (RGB) and ``d[j, n]`` for every triangle ``j`` and point ``n`` (float64).
+
+    Serial: a diagnostic (it checks the filter's geometry against the exact distance).
+    """
+    k = d.shape[0]
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz = _coords64(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+        for j in range(k):
+            qx, qy, qz, d2 = _tri64(X, Y, h, fs, L, tc, j)
+            P[j, n, 0] = fs[0] + qx
+            P[j, n, 1] = fs[1] + qy
+            P[j, n, 2] = fs[2] + qz
+            d[j, n] = math.sqrt(d2)
+
+
+@njit(**JIT)
+def _index_block(px, idx, fs, L, tc, g, tie):
+    """Nearest triangle of every pixel of a block (``g[j] = j``; any ``k``, arrays)."""
+    for n in range(px.shape[0] // 3):
+        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
+        for j in range(len(g)):
+            st = _nearer(st, X, Y, h, fs, L, tc, g, j, tol)
+        idx[n] = np.int32(st[4])
+
+
+@njit(parallel=True, **JIT)
+def _index_kernel(px, idx, fs, L, tc, g, tie, n_blocks, n_chunk):
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _index_block(px[3 * lo:3 * hi], idx[lo:hi], fs, L, tc, g, tie)
+
+
+#: Triangles the SIMD nearest kernel handles, in groups of four (padded); more use a scalar loop.
+#: (One compiled kernel serves every k up to this; a wider one would cost seconds of compiling.)
+UNROLL = 8
+
+
+def _nearest_args(structure, g):
+    """``(kernel, extra args)`` for the nearest mode.
+
+    Up to :data:`UNROLL` triangles: the tables padded to 8 with copies of triangle 0 (which never
+    win: a tie goes to the lowest index), as two groups of four (tuples: parallel kernels take
+    no nested tuples), and the number of groups to use. More: the flat arrays for the generic
+    kernel.
+    """
+    tc = _triangle_consts(structure)
+    k = structure.k
+    if k > UNROLL:
+        return _nearest_kernel_any, (tc, np.asarray(g, dtype=np.float64))
+    pad = UNROLL - k
+    tc = np.concatenate([tc, np.tile(tc[:_TC], pad)])
+    g = np.concatenate([g, np.full(pad, g[0])])
+    return _nearest_kernel, (const_tuple(tc[:4 * _TC]), const_tuple(g[:4]),
+                             const_tuple(tc[4 * _TC:]), const_tuple(g[4:]), (k + 3) // 4)
+
+
+def closest_on_triangles(points, structure):
+    """Closest point on every triangle of ``structure`` and the distance, with the filter kernel.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+    structure : Structure
+
+    Returns
+    -------
+    P : float64 array, shape (k, N, 3)
+    d : float64 array, shape (k, N)
+
+    ``points`` are taken as float32 (like the filter's input); the arithmetic is float64.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0]])
+    >>> P, d = closest_on_triangles([[1.0, 0.0, 1.0]], s)
+    >>> np.round(P[0, 0], 6).tolist(), round(float(d[0, 0]), 6)
+    ([1.0, 0.5, 0.5], 0.707107)
+    """
+    px, _ = as_pixels(points)
+    fr = structure.frame
+    P = np.empty((structure.k, px.shape[0], 3))
+    d = np.empty((structure.k, px.shape[0]))
+    _closest_kernel(px.reshape(-1), frame_consts(fr), fr.L, _triangle_consts(structure), P, d)
+    return P, d
+
+
+def nearest_index(points, structure) -> np.ndarray:
+    """Index of the nearest triangle of every colour, as the ``nearest`` filter decides it.
+
+    ``argmin_i d_i(c)``; squared distances within ``TIE_TOL |c - b|^2`` of the smallest are ties
+    and go to the lowest index.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+    structure : Structure
+
+    Returns
+    -------
+    numpy.ndarray
+        int32 array of shape ``points.shape[:-1]``.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> nearest_index([[0.9, 0.1, 0.1], [0.1, 0.1, 0.8]], s).tolist()
+    [0, 2]
+    """
+    structure.validate(role="target")
+    px, shape = as_pixels(points)
+    idx = np.empty(px.shape[0], dtype=np.int32)
+    if px.shape[0]:
+        fr = structure.frame
+        _index_kernel(px.reshape(-1), idx, frame_consts(fr), F32(fr.L),
+                      _triangle_consts(structure), np.arange(structure.k, dtype=np.float64),
+                      F32(TIE_TOL), *n_chunks(px.shape[0]))
+    return idx.reshape(shape[:-1])
+
+
+def nearest_index_reference(points, structure) -> np.ndarray:
+    """float64 reference of :func:`nearest_index` (exact 3-D distances, same tie rule).
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> nearest_index_reference([[0.9, 0.1, 0.1]], s).tolist()
+    [0]
+    """
+    arr = np.asarray(points, dtype=np.float64)
+    c = arr.reshape(-1, 3)
+    d = np.stack([triangle_distance(c, structure.black, structure.white, t)[0]
+                  for t in structure.vertices])
+    return _ref_index(c, d, structure.black).reshape(arr.shape[:-1])
+
+
+def _ref_index(c, d, b):
+    d2 = d ** 2
+    tol = TIE_TOL * np.einsum("nc,nc->n", c - b, c - b)
+    return np.argmax(d2 <= d2.min(axis=0) + tol, axis=0)   # ties to the lowest index
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------------
+
+def _nearest(px, structure, f, sigma):
+    out = np.empty_like(px)
+    if px.shape[0]:
+        fr = structure.frame
+        kernel, args = _nearest_args(structure, 1.0 - f)
+        kernel(px.reshape(-1), out.reshape(-1), const_tuple(frame_consts(fr)), F32(fr.L), *args,
+               F32(TIE_TOL), *n_chunks(px.shape[0]))
+    return out
+
+
+def _soft(px, structure, f, sigma):
+    out = np.empty_like(px)
+    if px.shape[0]:
+        fr = structure.frame
+        _soft_kernel(px.reshape(-1), out.reshape(-1), frame_consts(fr), fr.L,
+                     _triangle_consts(structure), 1.0 - f, 1.0 / sigma ** 2,
+                     *n_chunks(px.shape[0]))
+    return out
+
+
+#: Filter modes, name -> ``fn(px (N,3) float32, structure, factors (k,), sigma) -> (N,3) float32``.
+FILTER_MODES = {"nearest": _nearest, "soft": _soft}
+
+
+def _check(structure, mode, modes):
+    if mode not in modes:
+        raise ValueError(f"mode: expected one of {sorted(modes)}, got {mode!r}")
+    structure.validate(role="target")
+
+
+def structural_filter(rgb, structure, factor=1.0, mode="nearest", sigma=0.05) -> np.ndarray:
+    """Scale the distance of every colour to its triangle by ``factor`` (METHOD.md).
+
+    Parameters
+    ----------
+    rgb : array_like, shape (..., 3)
+        Linear RGB colours; not modified.
+    structure : Structure
+        Its triangles ``(black, white, vertices[i])`` (a vertex may lie on the axis).
+    factor : float or sequence of float
+        One factor for all triangles or one per triangle (any finite number).
+    mode : str
+        A key of :data:`FILTER_MODES`: ``"nearest"`` or ``"soft"``.
+    sigma : float
+        Width of the soft weights in working-space RGB units (``soft`` mode only).
+
+    Returns
+    -------
+    numpy.ndarray
+        float32 array of the shape of ``rgb``.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0]])
+    >>> structural_filter(np.array([[1.0, 0.0, 1.0]], np.float32), s, 0.0).round(6).tolist()
+    [[1.0, 0.5, 0.5]]
+    """
+    _check(structure, mode, FILTER_MODES)
+    f = _factors(factor, structure.k)
+    s = _sigma(sigma)
+    px, shape = as_pixels(rgb)
+    return FILTER_MODES[mode](px, structure, f, s).reshape(shape)
+
+
+# --------------------------------------------------------------------------------------------
+# Reference implementation (float64 numpy + the exact 3-D distance)
+# --------------------------------------------------------------------------------------------
+
+def _ref_nearest(c, P, d, f, sigma, b):
+    i = _ref_index(c, d, b)
+    Pi = np.take_along_axis(P, i[None, :, None], axis=0)[0]
+    return c + (1.0 - f[i])[:, None] * (Pi - c)
+
+
+def _ref_soft(c, P, d, f, sigma, b):
+    d2 = d ** 2
+    w = np.exp(-(d2 - d2.min(axis=0)) / sigma ** 2)
+    w /= w.sum(axis=0)
+    return c + np.einsum("jn,jnc->nc", w * (1.0 - f)[:, None], P - c[None])
+
+
+_REFERENCE_MODES = {"nearest": _ref_nearest, "soft": _ref_soft}
+
+
+def structural_filter_reference(rgb, structure, factor=1.0, mode="nearest",
+                                sigma=0.05) -> np.ndarray:
+    """float64 numpy reference of :func:`structural_filter` (uses ``triangle_distance``).
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0]])
+    >>> structural_filter_reference([[1.0, 0.0, 1.0]], s, 0.0).round(6).tolist()
+    [[1.0, 0.5, 0.5]]
+    """
+    _check(structure, mode, _REFERENCE_MODES)
+    f = _factors(factor, structure.k)
+    s = _sigma(sigma)
+    arr = np.asarray(rgb, dtype=np.float64)
+    c = arr.reshape(-1, 3)
+    d, P = zip(*(triangle_distance(c, structure.black, structure.white, t)
+                 for t in structure.vertices))
+    out = _REFERENCE_MODES[mode](c, np.stack(P), np.stack(d), f, s, structure.black)
+    return out.reshape(arr.shape)

@@ -1,0 +1,543 @@
+"""
+Recoloring
+==========
+
+Edit the colours of an image by moving the coloured vertices of its triangular structure
+(METHOD.md, "Recoloring"; paper, "Image Editing").
+
+Public API: :func:`recolor`, :func:`recolor_reference`, :func:`recolor_warnings`,
+:func:`vertex_rotations`, :func:`bracket`, :data:`TURNS_TOL`.
+
+A colour with cylindrical coordinates ``(theta, r, h)`` in the frame of the source structure is
+bracketed by the two vertices around its hue angle, projected cylindrically on both triangles,
+carried along with their target vertices (barycentric coordinates in each half-plane), and the two
+edited projections are blended in cylindrical coordinates.
+
+Two implementations, which agree to 1e-5 (tested):
+
+- :func:`recolor_reference`: float64 numpy, METHOD.md step by step;
+- :func:`recolor` (the default): a fused numba kernel, ``prange`` over blocks of pixels, float32
+  arithmetic (SIMD), one ``atan2`` and one ``sin``/``cos`` pair per pixel as branch-free
+  polynomials (about 1e-7). Inside a sector the three outputs are affine in ``theta``, so the
+  per-structure constants are six coefficients per sector (:func:`_sector_coefs`), picked by
+  selects over at most :data:`KMAX` sectors (more use a generic, scalar kernel).
+
+Decisions where METHOD.md is open
+---------------------------------
+- ``turns_deg`` rule: when ``theta_j + turns_j`` agrees with the target vertex's angle to within
+  :data:`TURNS_TOL` radians (modulo 2 pi), ``rho_j`` is the wrapped angle change moved onto the
+  branch that ``turns_j`` names (so it equals ``turns_j`` up to that tolerance, and the target
+  vertex is hit exactly).
+- A target vertex counts as on the axis when its radius is at most ``AXIS_EPS * L'``.
+- Non-finite input pixels give non-finite (NaN) output; nothing is raised.
+- Different ``working_space`` names are not checked here (the node layer resolves spaces).
+
+Kernel plumbing shared by the method modules (not public API): :func:`as_pixels`,
+:func:`frame_consts`, :func:`const_tuple`, :func:`n_chunks`, :func:`fast_atan2`,
+:func:`fast_sincos`, ``JIT``, ``BLOCK``, ``CHUNK``, ``F32``, ``F0``, ``F1``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from trinodes.errors import StructureError
+from trinodes.method.frame import AXIS_EPS, Frame
+
+__all__ = [
+    "recolor",
+    "recolor_reference",
+    "recolor_warnings",
+    "vertex_rotations",
+    "bracket",
+    "TURNS_TOL",
+]
+
+TWO_PI = 2.0 * math.pi
+
+#: Radians within which ``theta_j + turns_j`` must match the target angle for ``turns_deg`` to
+#: count.
+TURNS_TOL = 1e-4
+
+
+# --------------------------------------------------------------------------------------------
+# Array plumbing shared by the method modules
+# --------------------------------------------------------------------------------------------
+
+def as_pixels(rgb) -> tuple[np.ndarray, tuple]:
+    """Return ``(px, shape)``: a C-contiguous, writeable float32 ``(N, 3)`` view or copy of ``rgb``.
+
+    ``rgb`` is never written to (kernels only read ``px``). A copy is made when needed: other
+    dtypes, non-contiguous layouts, and read-only arrays (so that every kernel has a single
+    compiled specialisation).
+
+    Examples
+    --------
+    >>> px, shape = as_pixels(np.zeros((2, 4, 3)))
+    >>> px.shape, px.dtype, shape
+    ((8, 3), dtype('float32'), (2, 4, 3))
+    """
+    arr = np.asarray(rgb)
+    if arr.ndim < 1 or arr.shape[-1] != 3:
+        raise ValueError(f"expected an array of shape (..., 3), got {arr.shape}")
+    shape = arr.shape
+    px = np.ascontiguousarray(arr.reshape(-1, 3), dtype=np.float32)
+    if not px.flags.writeable:
+        px = px.copy()
+    return px, shape
+
+
+def frame_consts(frame: Frame) -> np.ndarray:
+    """Flat float64 array ``[b, u, v, a]`` (12 numbers) of a frame, for the kernels."""
+    return np.concatenate([frame.black, frame.u, frame.v, frame.a]).astype(np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# Fast branch-free float32 math for the kernels
+# --------------------------------------------------------------------------------------------
+# The kernels compute in float32 (float32 SIMD has twice the lanes of float64): inputs and outputs
+# are float32 anyway, and the error budget against the float64 references is 1e-5.
+
+F32 = np.float32
+F0, F1, _FHALF, _F4, _FQUARTER = F32(0.0), F32(1.0), F32(0.5), F32(4.0), F32(0.25)
+_TINY = F32(1e-30)
+
+# atan(t) = t * P(t^2) on [0, 1]; least squares on Chebyshev nodes, float32 error 1e-7.
+_AT = tuple(F32(c) for c in (
+    0.9999998807907104, -0.33332526683807373, 0.19984927773475647, -0.14155039191246033,
+    0.10478239506483078, -0.07195606827735901, 0.039357755333185196, -0.014159038662910461,
+    0.002399645047262311))
+# Cephes sinf / cosf on [-pi/4, pi/4].
+_S1, _S2, _S3 = F32(-1.6666654611e-1), F32(8.3321608736e-3), F32(-1.9515295891e-4)
+_C1, _C2, _C3 = F32(4.166664568298827e-2), F32(-1.388731625493765e-3), F32(2.443315711809948e-5)
+# pi/2 in three parts (Cody-Waite), 2/pi, pi/2, pi.
+_DP1, _DP2, _DP3 = F32(1.5703125), F32(4.837512969970703125e-4), F32(7.54978995489188216e-8)
+_TWO_OVER_PI, _HALF_PI, _PI = F32(2.0 / math.pi), F32(0.5 * math.pi), F32(math.pi)
+_ROUND = F32(12582912.0)  # 1.5 * 2**23: (x + _ROUND) - _ROUND rounds a float32 to an integer
+
+#: Kernel options: FMA contraction only (no fast-math: NaN and signed zeros keep their meaning),
+#: IEEE division (no ZeroDivisionError checks).
+JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy")
+
+
+@njit(inline="always", **JIT)
+def fast_atan2(y, x):
+    """float32 ``atan2(y, x)`` in ``[-pi, pi]``; branch-free (SIMD-friendly), error about 2e-7."""
+    ax = abs(x)
+    ay = abs(y)
+    mn = min(ax, ay)
+    t = mn / max(max(ax, ay), _TINY)
+    s = t * t
+    s2 = s * s
+    s4 = s2 * s2
+    f0 = (_AT[0] + _AT[1] * s) + (_AT[2] + _AT[3] * s) * s2       # Estrin's scheme
+    f1 = (_AT[4] + _AT[5] * s) + (_AT[6] + _AT[7] * s) * s2
+    ang = t * ((f0 + f1 * s4) + _AT[8] * (s4 * s4))
+    ang = _HALF_PI - ang if ay > ax else ang
+    ang = _PI - ang if x < F0 else ang
+    return -ang if y < F0 else ang
+
+
+@njit(inline="always", **JIT)
+def fast_sincos(x):
+    """float32 ``(sin x, cos x)`` for ``|x|`` below about 1e3; branch-free, error about 1e-7."""
+    n = (x * _TWO_OVER_PI + _ROUND) - _ROUND
+    z = ((x - n * _DP1) - n * _DP2) - n * _DP3
+    q = n - _F4 * ((n * _FQUARTER + _ROUND) - _ROUND)
+    q = q + _F4 if q < F0 else q                     # quadrant in {0, 1, 2, 3}
+    zz = z * z
+    s = z + z * zz * (_S1 + zz * (_S2 + zz * _S3))
+    c = F1 - _FHALF * zz + zz * zz * (_C1 + zz * (_C2 + zz * _C3))
+    odd = (q == F1) | (q == F32(3.0))
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if q >= F32(2.0) else sn
+    cs = -cs if (q == F1) | (q == F32(2.0)) else cs
+    return sn, cs
+
+
+#: Pixels per inner (SIMD) block and blocks per parallel chunk of the kernels.
+BLOCK = 512
+CHUNK = 32
+
+
+def n_chunks(n_pixels: int) -> tuple[int, int]:
+    """``(number of blocks, number of chunks)`` for ``n_pixels``."""
+    nb = (n_pixels + BLOCK - 1) // BLOCK
+    return nb, (nb + CHUNK - 1) // CHUNK
+
+
+# --------------------------------------------------------------------------------------------
+# Bracketing and vertex rotations
+# --------------------------------------------------------------------------------------------
+
+def bracket(theta, vertex_theta):
+    """Bracketing of hue angles by vertex angles (METHOD.md, Recoloring step 1).
+
+    Parameters
+    ----------
+    theta : array_like
+        Hue angles (radians), any shape ``S``.
+    vertex_theta : array_like
+        ``(k,)`` vertex angles (radians), pairwise distinct modulo 2 pi.
+
+    Returns
+    -------
+    i0, i1 : int arrays of shape ``S``
+        The vertex at or below ``theta`` (going round) and the one that follows it.
+    alpha : float64 array of shape ``S``
+        Position in the sector, in ``[0, 1)``.
+    delta : float64 array of shape ``S``
+        Angular width of the sector (``2 pi`` when ``k = 1``).
+
+    Examples
+    --------
+    >>> i0, i1, alpha, delta = bracket([0.5, -3.0], [0.0, 1.0])
+    >>> i0.tolist(), i1.tolist(), np.round(alpha, 3).tolist()
+    ([0, 1], [1, 0], [0.5, 0.432])
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    vt = np.asarray(vertex_theta, dtype=np.float64).reshape(-1)
+    k = vt.size
+    diff = np.mod(theta[..., None] - vt, TWO_PI)
+    i0 = np.argmin(diff, axis=-1)
+    order = np.argsort(vt, kind="stable")
+    successor = np.empty(k, dtype=np.intp)
+    successor[order] = np.roll(order, -1)
+    i1 = successor[i0]
+    widths = np.mod(vt[successor] - vt, TWO_PI) if k > 1 else np.full(1, TWO_PI)
+    delta = widths[i0]
+    alpha = np.take_along_axis(diff, i0[..., None], axis=-1)[..., 0] / delta
+    return i0, i1, alpha, delta
+
+
+def _wrap(x):
+    """Wrap angles into ``(-pi, pi]``."""
+    y = np.mod(np.asarray(x, dtype=np.float64) + math.pi, TWO_PI) - math.pi
+    return np.where(y <= -math.pi, y + TWO_PI, y)
+
+
+def vertex_rotations(source, target) -> np.ndarray:
+    """Rotation ``rho_j`` (radians) of every vertex from ``source`` to ``target`` (step 4).
+
+    ``rho_j = wrap(theta'(t'_j) - theta_j)`` in ``(-pi, pi]``, 0 for a target vertex on the axis,
+    and the branch named by ``target.turns_deg`` when ``theta_j + turns_j`` matches the target
+    angle (within :data:`TURNS_TOL`), so that 190 degrees differs from -170 degrees.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure(black=[0, 0, 0], white=[1, 1, 1], vertices=[[0.9, 0.2, 0.2]])
+    >>> f = s.frame
+    >>> th, r, h = f.to_cylindrical(s.vertices)
+    >>> t = Structure(black=[0, 0, 0], white=[1, 1, 1],
+    ...               vertices=f.from_cylindrical(th + np.radians(190), r, h),
+    ...               turns_deg=[190.0])
+    >>> round(float(np.degrees(vertex_rotations(s, t)[0])), 6)
+    190.0
+    """
+    th = np.asarray(source.angles(), dtype=np.float64)
+    fr_t = target.frame
+    th_t, r_t, _ = fr_t.to_cylindrical(np.asarray(target.vertices, dtype=np.float64))
+    rho = _wrap(th_t - th)
+    turns = getattr(target, "turns_deg", None)
+    if turns is not None:
+        turns = np.radians(np.asarray(turns, dtype=np.float64).reshape(-1))
+        agrees = np.abs(_wrap(th + turns - th_t)) <= TURNS_TOL
+        branch = rho + TWO_PI * np.round((turns - rho) / TWO_PI)
+        rho = np.where(agrees, branch, rho)
+    return np.where(r_t <= AXIS_EPS * fr_t.L, 0.0, rho)
+
+
+def _check_pair(source, target) -> None:
+    """Raise :class:`StructureError` unless ``source -> target`` is a valid recolor."""
+    source.validate(role="source")
+    target.validate(role="target")
+    if target.k != source.k:
+        raise StructureError(
+            f"target.vertices: expected {source.k} vertices like the source, got {target.k}")
+
+
+# --------------------------------------------------------------------------------------------
+# Warnings
+# --------------------------------------------------------------------------------------------
+
+def _label(structure, i: int) -> str:
+    names = getattr(structure, "names", None)
+    return f"vertex {i} ({names[i]!r})" if names else f"vertex {i}"
+
+
+def recolor_warnings(source, target) -> list[str]:
+    """Plain-text warnings about a recolor ``source -> target`` (empty when all is well).
+
+    A sector whose edited angular width ``delta + rho_i1 - rho_i0`` is negative means a vertex was
+    rotated past its neighbour: the hue order of that sector folds (the result stays continuous).
+    A width of zero collapses the sector to a single hue. Both are reported. Structures must
+    already be a valid pair (see :func:`recolor`).
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure(black=[0, 0, 0], white=[1, 1, 1],
+    ...               vertices=[[0.9, 0.2, 0.2], [0.2, 0.9, 0.2], [0.2, 0.2, 0.9]])
+    >>> recolor_warnings(s, s)
+    []
+    """
+    _check_pair(source, target)
+    th = np.asarray(source.angles(), dtype=np.float64)
+    rho = vertex_rotations(source, target)
+    k = th.size
+    if k < 2:
+        return []
+    out = []
+    order = np.argsort(th, kind="stable")
+    for pos in range(k):
+        i0, i1 = int(order[pos]), int(order[(pos + 1) % k])
+        width = np.mod(th[i1] - th[i0], TWO_PI) + rho[i1] - rho[i0]
+        if width < -1e-12:
+            out.append(f"{_label(source, i0)} and {_label(source, i1)} swap order "
+                       f"(one was rotated past the other by {np.degrees(-width):.3g} deg): "
+                       "the hue order of the sector between them folds")
+        elif abs(width) <= 1e-12:
+            out.append(f"{_label(source, i0)} and {_label(source, i1)} meet: the sector "
+                       "between them collapses to a single hue")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Reference implementation (float64 numpy, METHOD.md step by step)
+# --------------------------------------------------------------------------------------------
+
+def recolor_reference(rgb, source, target) -> np.ndarray:
+    """Recolor ``rgb`` from ``source`` to ``target``: float64 numpy reference of METHOD.md.
+
+    Same contract as :func:`recolor` but returns float64.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure(black=[0, 0, 0], white=[1, 1, 1],
+    ...               vertices=[[0.9, 0.2, 0.2], [0.2, 0.9, 0.2], [0.2, 0.2, 0.9]])
+    >>> c = np.array([[0.3, 0.5, 0.1]])
+    >>> bool(np.allclose(recolor_reference(c, s, s), c))
+    True
+    """
+    _check_pair(source, target)
+    c = np.asarray(rgb, dtype=np.float64)
+    fs, ft = source.frame, target.frame
+    theta, r, h = fs.to_cylindrical(c)
+    th_v, r_v, h_v = fs.to_cylindrical(np.asarray(source.vertices, dtype=np.float64))
+    _, r_tv, h_tv = ft.to_cylindrical(np.asarray(target.vertices, dtype=np.float64))
+    rho = vertex_rotations(source, target)
+
+    i0, i1, alpha, delta = bracket(theta, th_v)                              # step 1
+
+    def edited_projection(j):                                                # steps 2-3
+        lam_t = r / r_v[j]
+        lam_w = (h - lam_t * h_v[j]) / fs.L
+        return lam_t * r_tv[j], lam_w * ft.L + lam_t * h_tv[j]
+
+    r0, h0 = edited_projection(i0)
+    r1, h1 = edited_projection(i1)
+    theta_out = th_v[i0] + rho[i0] + alpha * (delta + rho[i1] - rho[i0])     # steps 4-5
+    r_out = (1.0 - alpha) * r0 + alpha * r1
+    h_out = (1.0 - alpha) * h0 + alpha * h1
+    return ft.from_cylindrical(theta_out, r_out, h_out)
+
+
+# --------------------------------------------------------------------------------------------
+# Fused numba kernel
+# --------------------------------------------------------------------------------------------
+
+def _sector_coefs(source, target) -> np.ndarray:
+    """Per-sector coefficients for the kernel, ``(k + 1) * 7`` float64, row-major.
+
+    For a hue ``theta`` in a sector the output is ``theta' = P + Q theta``,
+    ``r' = r (A + B theta)`` and ``h' = h L'/L + r (C + D theta)``: METHOD.md steps 2-5 with
+    ``alpha`` and ``lambda_t = r / r_j`` expanded (all three are affine in ``theta`` inside a
+    sector). Row ``j`` is ``[theta_start, P, Q, A, B, C, D]``; row 0 is the wrap-around sector
+    (from the last vertex, shifted by -2 pi, to the first) with ``theta_start = -inf``, row
+    ``j >= 1`` the sector that starts at the ``j``-th vertex in increasing angle.
+    """
+    fs, ft = source.frame, target.frame
+    th_v, r_v, h_v = fs.to_cylindrical(np.asarray(source.vertices, dtype=np.float64))
+    _, r_tv, h_tv = ft.to_cylindrical(np.asarray(target.vertices, dtype=np.float64))
+    rho = vertex_rotations(source, target)
+    k = th_v.size
+    order = np.argsort(th_v, kind="stable")
+    nxt = np.roll(order, -1)
+    theta0 = th_v[order]
+    delta = np.mod(th_v[nxt] - theta0, TWO_PI) if k > 1 else np.full(1, TWO_PI)
+    scale_l = ft.L / fs.L
+    r_scale = r_tv / r_v                                  # r'_j / r
+    h_coef = (h_tv - h_v * scale_l) / r_v                 # (h'_j - h L'/L) / r
+
+    def row(start, j, label):
+        i0, i1 = order[j], nxt[j]
+        # theta' = start + rho0 + (1 + q) (theta - start)
+        q = (rho[i1] - rho[i0]) / delta[j]
+        b = (r_scale[i1] - r_scale[i0]) / delta[j]
+        d = (h_coef[i1] - h_coef[i0]) / delta[j]
+        return (label, start + rho[i0] - (1.0 + q) * start, 1.0 + q,
+                r_scale[i0] - b * start, b, h_coef[i0] - d * start, d)
+
+    rows = [row(theta0[-1] - TWO_PI, k - 1, -np.inf)]
+    rows += [row(theta0[j], j, theta0[j]) for j in range(k)]
+    return np.array(rows, dtype=np.float64).reshape(-1)
+
+
+#: Vertices the fast (fully unrolled, SIMD) kernel handles; structures with more use the generic
+#: one. The sector table is padded to ``KSMALL`` or ``KMAX`` vertices: two compiled kernels, and
+#: few wasted selects for the usual small ``k``.
+KMAX = 8
+KSMALL = 4
+
+
+@njit(inline="always", **JIT)
+def _sector_of(theta, co, k_rows):
+    """Coefficients ``(P, Q, A, B, C, D)`` of the sector of ``theta`` (rows of ``co``).
+
+    Scans ``k_rows`` rows (a compile-time constant in the fast kernel, so the loop unrolls into
+    selects kept in registers); rows start at increasing angles, padding rows at ``+inf``.
+    """
+    P, Q, A, B, C, D = F32(co[1]), F32(co[2]), F32(co[3]), F32(co[4]), F32(co[5]), F32(co[6])
+    for j in range(1, k_rows):
+        take = F32(co[7 * j]) <= theta
+        P = F32(co[7 * j + 1]) if take else P
+        Q = F32(co[7 * j + 2]) if take else Q
+        A = F32(co[7 * j + 3]) if take else A
+        B = F32(co[7 * j + 4]) if take else B
+        C = F32(co[7 * j + 5]) if take else C
+        D = F32(co[7 * j + 6]) if take else D
+    return P, Q, A, B, C, D
+
+
+@njit(inline="always", **JIT)
+def _recolor_pixel(c0, c1, c2, fs, ft, co, scale_l, k_rows):
+    """The edited colour of one pixel (float32 arithmetic; constants converted on use)."""
+    dx = c0 - F32(fs[0])
+    dy = c1 - F32(fs[1])
+    dz = c2 - F32(fs[2])
+    x = dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5])
+    y = dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8])
+    h = dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11])
+    r = np.sqrt(x * x + y * y)
+    th = fast_atan2(y, x)
+    P, Q, A, B, C, D = _sector_of(th, co, k_rows)
+    r_o = r * (A + B * th)
+    h_o = h * scale_l + r * (C + D * th)
+    sn, cs = fast_sincos(P + Q * th)
+    cx = r_o * cs
+    cy = r_o * sn
+    return (F32(ft[0]) + h_o * F32(ft[9]) + cx * F32(ft[3]) + cy * F32(ft[6]),
+            F32(ft[1]) + h_o * F32(ft[10]) + cx * F32(ft[4]) + cy * F32(ft[7]),
+            F32(ft[2]) + h_o * F32(ft[11]) + cx * F32(ft[5]) + cy * F32(ft[8]))
+
+
+@njit(**JIT)
+def _recolor_block_fast(px, out, fs, ft, co, scale_l):
+    """One block of pixels (flat float32 ``px``/``out``), ``len(co) // 7`` sector rows.
+
+    ``fs``, ``ft`` (frame constants) and ``co`` (sector rows) are tuples: values, which LLVM keeps
+    in registers, where loads from arrays that might alias ``out`` would stop it vectorising.
+    """
+    for n in range(px.shape[0] // 3):
+        c0, c1, c2 = _recolor_pixel(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs, ft, co,
+                                    scale_l, len(co) // 7)
+        out[3 * n] = c0
+        out[3 * n + 1] = c1
+        out[3 * n + 2] = c2
+
+
+@njit(**JIT)
+def _recolor_block_any(px, out, fs, ft, co, scale_l):
+    """One block, any number of sector rows (``co`` an array; the scan does not unroll)."""
+    k_rows = co.shape[0] // 7
+    for n in range(px.shape[0] // 3):
+        c0, c1, c2 = _recolor_pixel(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs, ft, co,
+                                    scale_l, k_rows)
+        out[3 * n] = c0
+        out[3 * n + 1] = c1
+        out[3 * n + 2] = c2
+
+
+@njit(parallel=True, **JIT)
+def _recolor_kernel(px, out, fs, ft, co, scale_l, n_blocks, n_chunk):
+    """Fast path: ``co`` is a tuple of ``7 (KSMALL + 1)`` or ``7 (KMAX + 1)`` numbers."""
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _recolor_block_fast(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, ft, co, scale_l)
+
+
+@njit(parallel=True, **JIT)
+def _recolor_kernel_any(px, out, fs, ft, co, scale_l, n_blocks, n_chunk):
+    """Generic path: ``co`` is an array of any number of rows."""
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _recolor_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, ft, co, scale_l)
+
+
+def const_tuple(a) -> tuple:
+    """A constant array as a tuple of Python floats (how the kernels take their constants)."""
+    return tuple(float(x) for x in np.asarray(a, dtype=np.float64).reshape(-1))
+
+
+def _run_recolor(px, out, source, target):
+    fs, ft = source.frame, target.frame
+    co = _sector_coefs(source, target)
+    args = (const_tuple(frame_consts(fs)), const_tuple(frame_consts(ft)))
+    if source.k <= KMAX:
+        pad = np.zeros(7 * ((KSMALL if source.k <= KSMALL else KMAX) - source.k))
+        pad[::7] = np.inf                                # padding sectors never start
+        _recolor_kernel(px, out, *args, const_tuple(np.concatenate([co, pad])),
+                        F32(ft.L / fs.L), *n_chunks(px.shape[0] // 3))
+    else:
+        _recolor_kernel_any(px, out, *args, co, F32(ft.L / fs.L), *n_chunks(px.shape[0] // 3))
+
+
+def recolor(rgb, source, target) -> np.ndarray:
+    """Recolor an image by moving the vertices of its structure (METHOD.md, Recoloring).
+
+    Parameters
+    ----------
+    rgb : array_like, shape (..., 3)
+        Linear RGB colours in the working space of the structures; not modified.
+    source : Structure
+        The structure of the image (every vertex off the axis, angles at least 0.1 deg apart).
+    target : Structure
+        The edited structure, same ``k``; vertex ``i`` matches source vertex ``i``.
+
+    Returns
+    -------
+    numpy.ndarray
+        float32 array of the shape of ``rgb``.
+
+    Raises
+    ------
+    StructureError
+        If ``source`` is not a valid source, ``target`` not a valid target, or ``k`` differs.
+
+    Examples
+    --------
+    >>> from trinodes.method.structure import Structure
+    >>> s = Structure(black=[0, 0, 0], white=[1, 1, 1],
+    ...               vertices=[[0.9, 0.2, 0.2], [0.2, 0.9, 0.2], [0.2, 0.2, 0.9]])
+    >>> c = np.array([[0.3, 0.5, 0.1]], np.float32)
+    >>> float(np.abs(recolor(c, s, s) - c).max()) < 1e-6
+    True
+    """
+    _check_pair(source, target)
+    px, shape = as_pixels(rgb)
+    out = np.empty_like(px)
+    if px.shape[0]:
+        _run_recolor(px.reshape(-1), out.reshape(-1), source, target)
+    return out.reshape(shape)
