@@ -79,3 +79,42 @@ def test_console_script_runs_the_demo(tmp_path):
     assert out.returncode == 0, out.stderr
     files = sorted(os.listdir(tmp_path / "trinodes-demo"))
     assert files and all(f"trinodes-demo/{f}" in out.stdout for f in files)
+
+
+PHOTO = os.path.join(os.path.dirname(__file__), "data", "starry_night.jpg")
+
+
+def test_fit_prints_each_triangle_and_writes_the_structure(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    assert main(["fit", PHOTO, "-k", "3", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert data["trinodes_structure"] == 1 and len(data["vertices"]) == 3
+    for name in data["names"]:
+        assert name in text
+    assert text.count(" deg  share ") == 3 and f"wrote {out}" in text
+
+
+def test_fit_with_init_and_mask(tmp_path, capsys):
+    import numpy as np
+    import OpenImageIO as oiio
+
+    matte = tmp_path / "matte.png"
+    buf = oiio.ImageBuf(oiio.ImageSpec(576, 448, 1, oiio.UINT8))
+    oiio.ImageBufAlgo.fill(buf, [1.0], oiio.ROI(0, 288, 0, 448))
+    assert buf.write(str(matte))
+    out = tmp_path / "s.json"
+    args = ["fit", PHOTO, "--init", "0.4,0.4,0.1", "0.1,0.15,0.4", "--mask", str(matte), "-o", str(out)]
+    assert main(args) == 0
+    assert len(json.loads(out.read_text())["vertices"]) == 2 and np.isfinite(
+        json.loads(out.read_text())["vertices"]).all()
+
+
+def test_fit_errors_are_one_line(tmp_path, capsys):
+    assert main(["fit", str(tmp_path / "missing.png"), "-o", str(tmp_path / "s.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing.png" in err
+    assert not (tmp_path / "s.json").exists()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["fit", PHOTO, "--init", "1,2"])
+    assert exit_info.value.code == 2

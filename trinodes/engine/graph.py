@@ -101,7 +101,7 @@ class Graph:
         self._cache = MemoryCache()  # content key -> outputs, reused across renders
 
     # -- construction --------------------------------------------------------------------------
-    def add(self, name: str, op: str, inputs: dict | None = None, **params) -> str:
+    def add(self, name: str, op: str, /, inputs: dict | None = None, **params) -> str:
         """Add (or replace) node ``name``; returns the name."""
         self.nodes[name] = NodeDef(op, dict(inputs or {}), params)
         return name

@@ -314,6 +314,8 @@ class EditStructure(Node):
     def compute(self, inputs, p, ctx):
         from ..method.edit import edit_structure
 
+        if not p.edits:  # the default passes the structure on as it is
+            return {"structure": inputs["structure"]}
         return {"structure": edit_structure(inputs["structure"], p.edits)}
 
 
@@ -387,7 +389,7 @@ def _aces_rgc_processor(ctx):
         ocio.BuiltinTransform("ACES-LMT - ACES 1.3 Reference Gamut Compression"),
         ocio.ColorSpaceTransform(aces, work),
     ])
-    return ctx.color.config.getProcessor(group, ctx.color.context).getDefaultCPUProcessor()
+    return ctx.color.transform_processor(group)
 
 
 @register
