@@ -50,14 +50,13 @@ Writing
   transfer (read back as linear Rec.709, whatever the primaries); TIFF and JPEG keep at most
   sRGB. Read files written in other spaces with an explicit ``colorspace``. Custom string
   metadata (``trinodes:graph``) survives in EXR and PNG only.
-- Files are written to a temporary file beside the target (``.NAME.tmp-PID-N.EXT``) and moved
+- Files are written to a temporary file beside the target (``.NAME.tmp-PID-RANDOM.EXT``) and moved
   into place with ``os.replace``; on any failure the temporary file is removed, so a failed write
   never leaves a partial file nor destroys an existing one.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 import warnings
 from dataclasses import dataclass
@@ -66,6 +65,7 @@ from functools import lru_cache
 import numpy as np
 import OpenImageIO as oiio
 
+from trinodes.color.atomic import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
 from trinodes.color.image import Image
 from trinodes.errors import ColorError, ImageIOError
@@ -137,7 +137,6 @@ _DROPPED_KEYS = frozenset({"compression", "planarconfig", "colorInteropID", "chr
                            "Exif:ColorSpace"})
 _MAX_TUPLE = 16  # longest number tuple kept as metadata (a 4x4 matrix)
 
-_TEMP_COUNTER = itertools.count()
 
 
 # -- colour helpers ---------------------------------------------------------------------------
@@ -696,8 +695,7 @@ class StripWriter:
         folder, name = os.path.split(os.path.abspath(self.path))
         if not os.path.isdir(folder):
             raise ImageIOError(f"{self.path}: folder {folder} does not exist")
-        stem, ext = os.path.splitext(name)
-        return os.path.join(folder, f".{stem}.tmp-{os.getpid()}-{next(_TEMP_COUNTER)}{ext}")
+        return temp_name(self.path)
 
     def _open(self, spec):
         try:
