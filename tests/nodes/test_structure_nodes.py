@@ -205,3 +205,25 @@ def test_nan_pixels_stay_put_under_gamut_and_pass_through():
     g.add("g", "gamut_reproject", inputs={"image": "src"})
     out = g.evaluate("g").rgb
     assert np.isnan(out[0, 0, 0]) and np.isfinite(out[0, 1]).all()
+
+
+def test_gamut_axis_is_converted_into_the_gamut_space():
+    # out of the Rec.709 gamut, under a warm white that stays inside it
+    IMAGES["warm"] = np.array([[[0.9, 0.6, 0.1], [0.6, 0.5, 0.4]]], np.float32)
+    g = Graph()
+    g.add("src", "test_array", name="warm")
+    white = [0.9, 0.8, 0.7]
+    g.add("g", "gamut_reproject", inputs={"image": "src"}, gamut="Linear Rec.709 (sRGB)",
+          white=white)
+    out = g.evaluate("g").rgb.astype(np.float64)
+    from trinodes.method.frame import Frame
+
+    frame = Frame.from_axis((0, 0, 0), white)
+    before, after = frame.to_cylindrical(IMAGES["warm"][0, 0]), frame.to_cylindrical(out[0, 0])
+    assert abs(before[0] - after[0]) < 1e-4  # the hue about the given axis is kept
+
+
+def test_aces_rgc_takes_no_gamut_or_hdr():
+    issues = [str(i) for i in gamut_graph(method="aces_rgc", hdr=True).validate()]
+    assert issues == ["/nodes/g/params/hdr: aces_rgc compresses towards ACEScg (AP1) and takes no "
+                      "gamut or hdr"]

@@ -397,8 +397,10 @@ class GamutReproject(ColorNode):
     """Bring out-of-gamut colours back into the unit cube of the working space (or of the linear
     colour space ``gamut``). ``preserve_hue`` (default) moves a colour towards the axis point of
     its height, keeping hue and height; ``clip`` clamps each channel; ``aces_rgc`` is OCIO's ACES
-    reference gamut compression. ``hdr`` treats only negative components as out of gamut. Colours
-    already in gamut are never changed."""
+    reference gamut compression. ``hdr`` treats only negative components as out of gamut. With
+    ``preserve_hue`` and ``clip`` colours already in gamut are never changed; ``aces_rgc`` is the
+    exception by design: it is OCIO's transform exactly, a smooth compression that also moves
+    in-gamut colours near the AP1 boundary."""
 
     op = "gamut_reproject"
     category = "structure"
@@ -415,6 +417,12 @@ class GamutReproject(ColorNode):
 
     def check(self, params, where, ctx):
         gamut = params.get("gamut")
+        if params.get("method") == "aces_rgc":
+            if gamut or params.get("hdr"):
+                key = "gamut" if gamut else "hdr"
+                return [Issue(f"{where}/params/{key}", "aces_rgc compresses towards ACEScg (AP1) "
+                              "and takes no gamut or hdr")]
+            return []
         if gamut and ctx.color is not None and not ctx.color.is_linear(gamut):
             return [Issue(f"{where}/params/gamut", f"{gamut!r} is not a linear colour space")]
         return []
@@ -422,18 +430,26 @@ class GamutReproject(ColorNode):
     def prepare(self, inputs, p, ctx):
         if p.method == "aces_rgc":
             return _aces_rgc_processor(ctx)
-        return ctx.color.resolve_space(p.gamut) if p.gamut else ctx.color.working_space
+        work = ctx.color.working_space
+        space = ctx.color.resolve_space(p.gamut) if p.gamut else work
+        # the axis is given in the working space; a linear map keeps it a straight line, so
+        # hue and height about it are kept in both spaces
+        axis = np.array([p.black, p.white], np.float32)
+        if space != work:
+            axis = ctx.color.convert(axis, work, space)
+        return space, axis[0], axis[1]
 
     def apply(self, rgb, p, inputs, ctx, state=None):
         from ..method.gamut import gamut_reproject
 
         if p.method == "aces_rgc":
             return ctx.color.apply(state, rgb)
+        space, black, white = state
         work = ctx.color.working_space
-        if state == work:
-            return gamut_reproject(rgb, black=p.black, white=p.white, method=p.method, hdr=p.hdr)
-        there = ctx.color.convert(rgb, work, state)
-        mapped = gamut_reproject(there, black=p.black, white=p.white, method=p.method, hdr=p.hdr)
+        if space == work:
+            return gamut_reproject(rgb, black=black, white=white, method=p.method, hdr=p.hdr)
+        there = ctx.color.convert(rgb, work, space)
+        mapped = gamut_reproject(there, black=black, white=white, method=p.method, hdr=p.hdr)
         moved = np.any(mapped != there, axis=-1, keepdims=True)
         # colours the mapping left alone keep their exact input values (no round-trip error)
-        return np.where(moved, ctx.color.convert(mapped, state, work), rgb)
+        return np.where(moved, ctx.color.convert(mapped, space, work), rgb)
