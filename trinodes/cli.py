@@ -74,6 +74,10 @@ def cmd_render(args) -> int:
     from .progress import Progress
 
     graph = _load(args)
+    if args.frames is not None or args.scheduler or args.workers or args.skip_bad_frames:
+        from .sequence.command import render_shot
+
+        return render_shot(args, graph, _context_vars(args))
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
                           disk_cache=args.cache)
@@ -221,10 +225,23 @@ COMMANDS = {
 
 
 def _render_flags(parser):
+    def positive_int(text: str) -> int:
+        if not text.isdigit() or int(text) < 1:
+            raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+        return int(text)
+
     parser.add_argument("--cache", metavar="DIR", help="disk cache folder: re-rendering an "
                         "unchanged graph skips outputs that are still as written")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--verbose", action="store_true", help="print per-node timings")
+    parser.add_argument("--frames", metavar="RANGE", help="render these frames of a sequence "
+                        "graph: 1001-1100, 1001-1100x2, 1,5,10-20")
+    parser.add_argument("--workers", metavar="N", type=positive_int, help="frames rendered at "
+                        "once on this machine (default: one per core)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="render the frames on "
+                        "this Dask cluster (default: $TRINODES_SCHEDULER with --frames)")
+    parser.add_argument("--skip-bad-frames", action="store_true", help="skip frames that fail "
+                        "(missing or unreadable) and list them at the end; exit status 3")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -256,7 +273,11 @@ def main(argv=None) -> int:
             print(f"trinodes: error: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except TrinodesError as exc:
-        print(f"trinodes: error: {exc}", file=sys.stderr)
+        where = getattr(args, "graph", None)
+        text = str(exc)
+        if where and not text.startswith(where):
+            text = f"{where}: {text}"
+        print(f"trinodes: error: {text}", file=sys.stderr)
         if args.debug:
             traceback.print_exc()
         return EXIT_BAD_INPUT

@@ -314,9 +314,16 @@ def test_temp_file_keeps_extension_beside_target(tmp_path, ctx, monkeypatch):
     assert os.listdir(tmp_path) == ["shot.exr"]
 
 
-def test_missing_folder(tmp_path, ctx):
-    with pytest.raises(ImageIOError, match="does not exist"):
-        write_image(Image(np.ones((2, 2, 3)), "ACEScg"), tmp_path / "no" / "a.exr", ctx)
+def test_missing_folders_are_made_and_a_folder_target_is_refused(tmp_path, ctx):
+    write_image(Image(np.ones((2, 2, 3)), "ACEScg"), tmp_path / "no" / "a.exr", ctx)
+    assert os.listdir(tmp_path / "no") == ["a.exr"]
+    (tmp_path / "folder.exr").mkdir()
+    with pytest.raises(ImageIOError, match="is a folder"):
+        write_image(Image(np.ones((2, 2, 3)), "ACEScg"), tmp_path / "folder.exr", ctx)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ImageIOError, match="cannot make folder"):
+        write_image(Image(np.ones((2, 2, 3)), "ACEScg"), blocker / "a.exr", ctx)
 
 
 def test_strip_writer(tmp_path, ctx):

@@ -175,10 +175,22 @@ def test_save_is_atomic_on_failure(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(StructureError, match="disk full"):
         Structure((0, 0, 0), (1, 1, 1), [[1, 0, 0]]).save(path)
     assert path.read_text() == before
     assert os.listdir(tmp_path) == ["s.json"]
+
+
+def test_save_makes_folders_refuses_a_folder_and_follows_the_umask(tmp_path):
+    s = Structure.from_dict(EXAMPLE)
+    deep = tmp_path / "a" / "b" / "s.json"
+    s.save(deep)
+    assert Structure.load(deep) == s
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert (deep.stat().st_mode & 0o777) == (0o666 & ~umask)
+    with pytest.raises(StructureError, match="is a folder"):
+        s.save(tmp_path / "a")
 
 
 def test_load_errors(tmp_path):

@@ -692,9 +692,15 @@ class StripWriter:
         return spec
 
     def _temp_path(self) -> str:
-        folder, name = os.path.split(os.path.abspath(self.path))
-        if not os.path.isdir(folder):
-            raise ImageIOError(f"{self.path}: folder {folder} does not exist")
+        """A temporary name beside the target; missing folders are made (like ``mkdir -p``)."""
+        folder = os.path.dirname(os.path.abspath(self.path))
+        if os.path.isdir(self.path):
+            raise ImageIOError(f"{self.path}: is a folder, not an image file")
+        try:
+            os.makedirs(folder, exist_ok=True)
+        except OSError as exc:
+            raise ImageIOError(f"{self.path}: cannot make folder {folder}: "
+                               f"{exc.strerror or exc}") from None
         return temp_name(self.path)
 
     def _open(self, spec):

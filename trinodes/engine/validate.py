@@ -17,7 +17,7 @@ import os
 
 import networkx as nx
 
-from ..errors import ColorError, Issue
+from ..errors import ColorError, Issue, TrinodesError
 from . import registry
 from .graph import parse_ref
 from .kinds import accepts
@@ -54,8 +54,16 @@ def validate_graph(graph, ocio=None, context_vars=None):
         color = color_context_for(graph, ocio=ocio, context_vars=context_vars)
     except ColorError as exc:
         where = "--ocio" if ocio else ("/color/config" if graph.color.get("config") else "/color")
-        issues.append(Issue(where, str(exc)))
+        message = str(exc)
+        for prefix in ("--ocio:", "color.config:", "$OCIO:"):
+            if message.startswith(prefix):
+                message = message[len(prefix):].strip()
+                where = "$OCIO" if prefix == "$OCIO:" else where
+        issues.append(Issue(where, message))
         color = None
+    if color is not None and not color.is_linear(color.working_space):
+        issues.append(Issue("/color/working_space", f"{color.working_space!r} is not a "
+                            "scene-linear colour space; the working space must be linear"))
     ctx = _CheckContext(color, graph.base_dir)
     for name, nd in graph.nodes.items():
         issues += _node_issues(graph, name, nd, ctx)
@@ -75,8 +83,8 @@ def _node_issues(graph, name, nd, ctx) -> list:
     if not issues:
         try:
             issues += cls().check(_resolved_params(cls, nd), where, ctx)
-        except Exception as exc:  # a node's own check must not crash validation
-            issues.append(Issue(where, f"check failed: {exc}"))
+        except TrinodesError as exc:  # anything else is a bug in the node: let it surface
+            issues.append(Issue(where, str(exc)))
     return issues
 
 
@@ -133,8 +141,12 @@ def _ref_issues(graph, ref, spec, loc) -> list:
         outs = ", ".join(o.name for o in src_cls.outputs) or "none"
         return [Issue(loc, f"node {src!r} ({src_cls.op}) has no output {port!r} (outputs: {outs})")]
     if not accepts(spec.kind, out.kind):
-        return [Issue(loc, f"expects a {spec.kind} but {ref!r} gives a {out.kind}")]
+        return [Issue(loc, f"expects {_a(spec.kind)} but {ref!r} gives {_a(out.kind)}")]
     return []
+
+
+def _a(word: str) -> str:
+    return ("an " if word[0] in "aeiou" else "a ") + word
 
 
 def build_dag(graph) -> nx.DiGraph:

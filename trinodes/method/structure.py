@@ -26,7 +26,6 @@ import json
 import math
 import numbers
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -485,21 +484,20 @@ class Structure:
 
         The structure is validated as a target first, so a file on disk is always readable.
         """
+        from trinodes.color.atomic import atomic_write_text
+
         self.validate("target")
         text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
         path = os.fspath(path)
+        if os.path.isdir(path):
+            raise StructureError(f"{path}: is a folder, not a structure file")
         folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=".structure-", suffix=".tmp", dir=folder)
         try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+            os.makedirs(folder, exist_ok=True)
+            atomic_write_text(path, text)
+        except OSError as exc:
+            raise StructureError(f"{path}: cannot write the structure file: "
+                                 f"{exc.strerror or exc}") from None
 
     @classmethod
     def load(cls, path) -> "Structure":
