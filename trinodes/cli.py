@@ -197,6 +197,12 @@ def cmd_demo(args) -> int:
     return EXIT_OK
 
 
+def _import(module: str):
+    import importlib
+
+    return importlib.import_module(module)
+
+
 def _lazy(name):
     """A function of :mod:`trinodes.viz.commands`, imported only when called."""
     def call(*args):
@@ -218,6 +224,9 @@ COMMANDS = {
              _lazy("cmd_plot")),
     "compare": ("labelled before/after contact sheet (PNG)", _lazy("add_compare_args"),
                 _lazy("cmd_compare")),
+    "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)",
+             lambda p: _import("trinodes.bake").add_bake_args(p),
+             lambda args: _import("trinodes.bake").cmd_bake(args)),
     "demo": ("render the bundled example on the bundled photograph", lambda p: p.add_argument(
         "-o", "--output", default="trinodes-demo", help="output folder (default ./trinodes-demo)"),
         cmd_demo),

@@ -7,7 +7,7 @@ The typed exception hierarchy of trinodes. Every error a user can cause derives 
 
 Public API: :class:`TrinodesError`, :class:`ValidationError`, :class:`Issue`,
 :class:`ColorError`, :class:`ImageIOError`, :class:`StructureError`, :class:`NodeError`,
-:class:`PluginWarning`.
+:class:`FrameError`, :class:`PluginWarning`.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ __all__ = [
     "ImageIOError",
     "StructureError",
     "NodeError",
+    "FrameError",
     "PluginWarning",
 ]
 
@@ -72,6 +73,18 @@ class NodeError(TrinodesError):
     def __init__(self, node: str, message: str):
         self.node = node
         super().__init__(f"/nodes/{node}: {message}")
+
+
+class FrameError(TrinodesError):
+    """A frame of a sequence render failed (named frame, the frame's one-line message)."""
+
+    def __init__(self, frame: int, message: str):
+        self.frame = frame
+        self.message = message
+        super().__init__(f"frame {frame}: {message}")
+
+    def __reduce__(self):  # survives the trip back from a worker process
+        return FrameError, (self.frame, self.message)
 
 
 class PluginWarning(UserWarning):

@@ -1,8 +1,9 @@
 """Tests of trinodes.method.filter: METHOD.md "Structural filtering".
 
-Tolerance: kernel against reference 1e-5 absolute; in ``nearest`` mode colours within the tie
-band of two triangles (squared distances within 3 TIE_TOL |c - b|^2) are left out of the
-comparison, since there the choice may legitimately differ by rounding.
+Tolerance: kernel against reference 1e-5 absolute; in ``nearest`` mode colours whose two nearest
+triangles are equally near to float32 rounding (squared distances within 3 ROUNDING |c - b|^2)
+are left out of the comparison, since there the choice may legitimately differ. Exact ties
+(closest points on the shared axis) are computed canonically and checked exactly.
 """
 
 import math
@@ -14,13 +15,14 @@ from hypothesis import strategies as st
 
 from trinodes.errors import StructureError
 from trinodes.method.distance import nearest_triangle, triangle_distance
-from trinodes.method.filter import (FILTER_MODES, TIE_TOL, closest_on_triangles, nearest_index,
+from trinodes.method.filter import (FILTER_MODES, closest_on_triangles, nearest_index,
                                     nearest_index_reference, structural_filter,
                                     structural_filter_reference)
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 
 TOL = 1e-5
+ROUNDING = 1e-6  # float32 rounding of squared distances, relative to |c - b|^2 (with margin)
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")
 
@@ -45,7 +47,7 @@ def clear_of_ties(c, s, margin=3.0):
     d2 = np.sort(distances(c, s) ** 2, axis=0)
     if s.k == 1:
         return np.ones(len(c), bool)
-    band = margin * TIE_TOL * np.einsum("nc,nc->n", c - s.black, c - s.black)
+    band = margin * ROUNDING * np.einsum("nc,nc->n", c - s.black, c - s.black)
     return d2[1] - d2[0] > band
 
 
@@ -80,6 +82,85 @@ def test_nearest_index_matches_distance_module():
     below = np.array([[-0.3, -0.3, -0.3], [1.4, 1.5, 1.6]], np.float32)
     assert nearest_index(below, s).tolist() == [0, 0]
     assert nearest_index_reference(below, s).tolist() == [0, 0]
+
+
+# --------------------------------------------------------------------------------------------
+# ties: exact ties to the lowest index, no tolerance band
+
+
+def test_colour_on_a_triangle_keeps_it_next_to_a_lower_index():
+    """A colour on triangle 1, 1e-4..2e-3 in front of triangle 0, belongs to triangle 1."""
+    from trinodes.method.layers import structure_layers, structure_layers_reference
+
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(np.radians([0.0, 60.0]),
+                                                            np.full(2, 0.4), np.full(2, 1.2)))
+    c = fr.from_cylindrical(np.radians(60.0), np.array([1e-4, 5e-4, 1e-3, 2e-3]), 1.0)
+    c32 = c.astype(np.float32)
+    assert distances(c32, s)[1].max() < 1e-7 and distances(c32, s)[0].min() > 8e-5
+    assert nearest_index(c32, s).tolist() == [1, 1, 1, 1]
+    assert nearest_index_reference(c32, s).tolist() == [1, 1, 1, 1]
+    assert nearest_triangle(c32, s)[0].tolist() == [1, 1, 1, 1]
+    assert np.abs(structural_filter(c32, s, 0.0) - c32).max() <= 1e-6      # already on it
+    assert np.abs(structural_filter_reference(c32, s, 0.0) - c32).max() <= 1e-7
+    assert structure_layers(c32, s, 1, mode="nearest").tolist() == [1.0] * 4
+    assert structure_layers_reference(c32, s, 1, mode="nearest").tolist() == [1.0] * 4
+
+
+def behind_both(n=20000, seed=0):
+    """Two triangles 90 degrees apart and colours behind both (closest points on the axis)."""
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(np.radians([0.0, 90.0]),
+                                                            np.array([0.3, 0.45]),
+                                                            np.array([0.6, 1.1])))
+    rng = np.random.default_rng(seed)
+    c = fr.from_cylindrical(np.radians(rng.uniform(181, 269, n)), rng.uniform(0.01, 0.3, n),
+                            rng.uniform(-0.3, 2.0, n))
+    return s, c
+
+
+def beyond_the_ends(k, n=4000, seed=0):
+    """``k`` triangles and colours below black and above white (closest points black, white)."""
+    s = ring(k, seed=k, heights=np.linspace(0.2, 0.8, k))
+    fr = s.frame
+    rng = np.random.default_rng(seed)
+    h = np.where(rng.random(n) < 0.5, rng.uniform(-1.0, -0.2, n), fr.L + rng.uniform(0.2, 1.0, n))
+    c = fr.from_cylindrical(rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 0.05, n), h)
+    return s, c
+
+
+def greys(k, n=4000, seed=0):
+    """``k`` triangles and exact float32 greys (r = g = b): on the axis, so on every triangle."""
+    s = ring(k, seed=k + 10)
+    v = np.random.default_rng(seed).uniform(0.0, 1.0, n) ** 3      # many dark ones
+    return s, np.repeat(v[:, None], 3, axis=1).astype(np.float32)
+
+
+@pytest.mark.parametrize("case", ["behind-2", "ends-3", "ends-6", "ends-9", "greys-4", "greys-9"])
+def test_exact_ties_go_to_index_zero_in_every_path(case):
+    from trinodes.method.distance import assign_accumulate
+    from trinodes.method.layers import structure_layers, structure_layers_reference
+
+    make = {"behind": lambda k: behind_both(), "ends": beyond_the_ends, "greys": greys}
+    s, c = make[case.split("-")[0]](int(case[-1]))
+    c32 = c.astype(np.float32)
+    n = len(c)
+    assert np.abs(distances(c32, s) - distances(c32, s)[0]).max() < 1e-12   # ties indeed
+    zero = np.zeros(n, dtype=int)
+    for pts in (c, c32):
+        np.testing.assert_array_equal(nearest_triangle(pts, s)[0], zero)
+        np.testing.assert_array_equal(nearest_index(pts, s), zero)
+        np.testing.assert_array_equal(nearest_index_reference(pts, s), zero)
+        labels = assign_accumulate(pts, np.ones(n), s.black, s.white, s.vertices)[0]
+        np.testing.assert_array_equal(labels, zero)
+    # the filter moves every colour with triangle 0's factor
+    f = [0.25] + [3.0] * (s.k - 1)
+    np.testing.assert_array_equal(structural_filter(c32, s, f), structural_filter(c32, s, 0.25))
+    np.testing.assert_allclose(structural_filter_reference(c32, s, f),
+                               structural_filter_reference(c32, s, 0.25), atol=1e-12)
+    np.testing.assert_array_equal(structure_layers(c32, s, 0, mode="nearest"), np.ones(n))
+    np.testing.assert_array_equal(structure_layers_reference(c32, s, 0, mode="nearest"),
+                                  np.ones(n))
 
 
 # --------------------------------------------------------------------------------------------

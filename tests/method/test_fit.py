@@ -1,13 +1,18 @@
 """Tests of trinodes.method.fit on synthetic spheres with a known structure and on photographs."""
 
 import json
+import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from synthetic import render_spheres
 
+import trinodes.method.fit as fit_module
 from trinodes.errors import StructureError
-from trinodes.method.distance import triangle_distance
+from trinodes.method.distance import nearest_triangle, triangle_distance
 from trinodes.method.fit import color_histogram, fit_structure
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
@@ -303,3 +308,144 @@ def test_binned_matches_unbinned_on_photos(photo, name):
     sb = fit_structure(img, k=3)
     su = fit_structure(img, k=3, binned=False)
     assert angle_error_deg(sb.angles(), su.angles()).max() < 0.5
+
+
+# ---- determinism: bitwise the same whatever the thread count --------------------------------
+
+_THREADS_SCRIPT = """
+import json, os, sys
+import numba
+sys.path.insert(0, {tests!r})
+from conftest import _load_photo
+from trinodes.method.fit import fit_structure
+img = _load_photo("starry_night.jpg", 4)
+out = {{}}
+for t in {threads!r}:
+    numba.set_num_threads(t)
+    assert numba.get_num_threads() == t
+    for binned in (True, False):
+        s = fit_structure(img, k=3, binned=binned)
+        out[str(t) + str(binned)] = json.dumps(s.to_dict(), allow_nan=False)
+print(json.dumps(out))
+"""
+
+
+def _start_fit(env_threads, threads):
+    """A Python process fitting with ``NUMBA_NUM_THREADS`` set before numba is imported."""
+    tests = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(env_threads))
+    code = _THREADS_SCRIPT.format(tests=tests, threads=list(threads))
+    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _result(proc):
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_fit_is_bitwise_independent_of_the_thread_count(photo):
+    procs = [_start_fit(1, [1]), _start_fit(3, [2, 3])]    # 3 threads even on 2 cores
+    one, more = (_result(p) for p in procs)
+    for binned in ("True", "False"):
+        assert one["1" + binned] == more["2" + binned] == more["3" + binned]
+        here = fit_structure(photo("starry_night.jpg", 4), k=3, binned=binned == "True")
+        assert json.dumps(here.to_dict(), allow_nan=False) == one["1" + binned]
+
+
+def test_axis_ties_go_to_index_zero_in_the_assignment():
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(np.radians([0.0, 90.0]),
+                                                            np.full(2, 0.3), np.full(2, 0.6)))
+    rng = np.random.default_rng(0)
+    n = 20000
+    c = fr.from_cylindrical(np.radians(rng.uniform(181, 269, n)), rng.uniform(0.01, 0.3, n),
+                            rng.uniform(0.05, 1.6, n))
+    idx, d = nearest_triangle(c, s)
+    assert idx.max() == 0
+    _, r, h = fr.to_cylindrical(c)
+    np.testing.assert_allclose(d, np.hypot(r, h - np.clip(h, 0, fr.L)), rtol=1e-12)
+
+
+# ---- the plain METHOD.md iteration is not changed where it converges -------------------------
+
+
+def spec_fit(colors, init, tol_deg=0.01, max_iterations=100, min_chroma=0.02):
+    """METHOD.md "Fitting", float64, undamped: ``(angles, iterations, converged)``."""
+    fr = Frame.from_axis()
+    c = np.asarray(colors, dtype=np.float64).reshape(-1, 3)
+    _, r, _ = fr.to_cylindrical(c)
+    w = np.minimum(1.0, r / (min_chroma * fr.L))
+    th, rv, hv = fr.to_cylindrical(np.asarray(init, dtype=np.float64))
+    for it in range(max_iterations):
+        verts = fr.from_cylindrical(th, rv, hv)
+        labels = np.argmin([triangle_distance(c, fr.black, fr.white, t)[0] for t in verts], 0)
+        new = th.copy()
+        for i in range(len(th)):
+            sel = labels == i
+            if w[sel].sum() > 0:
+                new[i] = fr.to_cylindrical((w[sel, None] * c[sel]).sum(0) / w[sel].sum())[0]
+        move = np.abs(angle_error_deg(new, th)).max()
+        th = new
+        if move < tol_deg:
+            return th, it + 1, True
+    return th, max_iterations, False
+
+
+def _auto_init_vertices(img, k):
+    """The automatic initial vertices of ``fit_structure`` (default axis and bins)."""
+    fr = Frame.from_axis()
+    cloud = fit_module._histogram_cloud(*fit_module._flatten(img, None), fr, 0.02, 64)
+    th, r, h = fit_module._auto_init(cloud, fr, k, fit_module._HueHistogram(cloud, fr))
+    return fr.from_cylindrical(th, r, h)
+
+
+@pytest.mark.parametrize("name, init", [
+    ("starry_night.jpg", "user4"),   # 19 plain iterations; the old safeguard gave up at 26
+    ("chelsea.png", "auto5"),        # 25 plain iterations; the old safeguard stopped at 20
+    ("coffee.png", "auto5"),
+])
+def test_fit_follows_the_plain_iteration_where_it_converges(photo, name, init):
+    img = photo(name, 8)
+    fr = Frame.from_axis()
+    if init == "user4":
+        start = fr.from_cylindrical(np.radians([0, 90, 180, 270]), np.full(4, 0.4),
+                                    np.full(4, 0.8))
+    else:
+        start = _auto_init_vertices(img, int(init[-1]))
+    theta, iterations, converged = spec_fit(img, start)
+    assert converged
+    s = fit_structure(img, init=start, binned=False)
+    assert s.meta["fit"]["converged"]
+    assert abs(s.meta["fit"]["iterations"] - iterations) <= 1
+    assert angle_error_deg(s.angles(), theta).max() < 0.01
+
+
+def test_a_detected_cycle_is_damped_and_runs_to_the_limit(monkeypatch):
+    """A plain iteration that 2-cycles: damped once the assignment repeats, never given up."""
+    fr = Frame.from_axis()
+    a = math.radians(0.5)
+
+    def fake_assign(cloud, frame, state):   # one vertex; its "mean" is at -a above 0, +a below
+        label = int(state.theta[0] > 0)
+        mean = fr.from_cylindrical(-a if label else a, 0.3, 0.8)
+        n = cloud.points.shape[0]
+        return (np.full(n, label, np.int32), mean[None] * 2.0, np.array([2.0]), np.array([0.1]))
+
+    monkeypatch.setattr(fit_module, "_assign", fake_assign)
+    thetas = []
+    real_moves = fit_module._moves
+
+    def moves(cloud, frame, state):
+        thetas.append(float(state.theta[0]))
+        return real_moves(cloud, frame, state)
+
+    monkeypatch.setattr(fit_module, "_moves", moves)
+    img = fr.from_cylindrical(np.zeros(4), np.full(4, 0.3), np.full(4, 0.8)).astype(np.float32)
+    start = fr.from_cylindrical(math.radians(0.1), 0.3, 0.8)[None]
+    s = fit_structure(img, init=start, binned=False, max_iterations=60)
+    assert s.meta["fit"]["converged"] is False and s.meta["fit"]["iterations"] == 60
+    np.testing.assert_allclose(thetas[:3], [math.radians(0.1), -a, a])   # plain: a 2-cycle
+    assert thetas[3] == pytest.approx(a + 0.5 * (-2 * a))                # then halved steps
+    assert abs(thetas[-1]) < 0.1 * a                                     # towards the boundary

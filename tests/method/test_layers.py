@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from trinodes.errors import StructureError
-from trinodes.method.filter import TIE_TOL, nearest_index
+from trinodes.method.filter import nearest_index
 from trinodes.method.frame import Frame
 from trinodes.method.layers import (LAYER_MODES, all_layers, structure_layers,
                                     structure_layers_reference)
@@ -49,6 +49,19 @@ def test_soft_kernel_matches_reference(k, ramp):
         a = structure_layers(c, s, triangles, chroma_ramp=ramp, min_chroma=0.05)
         b = structure_layers_reference(c, s, triangles, chroma_ramp=ramp, min_chroma=0.05)
         assert np.abs(a - b).max() <= 1e-5
+
+
+@pytest.mark.parametrize("offset", [0.0, 90.0, 178.0, -178.0])
+def test_soft_kernel_accuracy_for_narrow_sectors(offset):
+    """The documented bound: 1e-5 for sectors of 15 degrees, colours 0.02 L off the axis."""
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(
+        np.radians([offset, offset + 15.0, offset - 120.0]), np.full(3, 0.4), np.full(3, 0.8)))
+    rng = np.random.default_rng(3)
+    th = np.radians(offset + rng.uniform(-1.5, 16.5, 20000))
+    c = fr.from_cylindrical(th, rng.uniform(0.02 * fr.L, 0.5, th.size),
+                            rng.uniform(0.0, 1.5, th.size)).astype(np.float32)
+    assert np.abs(structure_layers(c, s, 1) - structure_layers_reference(c, s, 1)).max() <= 1e-5
 
 
 def test_soft_layers_follow_the_bracketing():
@@ -126,4 +139,3 @@ def test_input_untouched_and_layouts(photo):
     assert np.array_equal(img, before) and m.shape == view.shape[:-1]
     np.testing.assert_array_equal(m, structure_layers(np.ascontiguousarray(view), s, 1))
     assert structure_layers(np.zeros((0, 3)), s).shape == (0,)
-    assert TIE_TOL > 0

@@ -252,6 +252,68 @@ def test_turns_of_a_whole_turn():
     np.testing.assert_allclose(recolor(img, s, t), img, atol=TOL)
 
 
+@pytest.mark.parametrize("turns", [[360.0, 0.0, 0.0], [720.0, -360.0, 0.0]])
+def test_source_with_whole_turns_is_its_own_identity(turns):
+    """S' = S is the identity for every S, also one whose turns_deg are whole turns."""
+    s0 = ring(3, offset_deg=10.0)
+    s1 = edit_structure(s0, [{"triangle": i, "rotate_deg": t} for i, t in enumerate(turns)])
+    np.testing.assert_allclose(s1.turns_deg, turns)
+    np.testing.assert_allclose(s1.vertices, s0.vertices, atol=1e-12)
+    assert np.abs(vertex_rotations(s1, s1)).max() <= 1e-12
+    c = np.random.default_rng(0).uniform(0, 1, (10000, 3)).astype(np.float32)
+    assert np.abs(recolor(c, s1, s1) - c).max() <= TOL
+    assert np.abs(recolor_reference(c, s1, s1) - c).max() <= 1e-9
+    # a trivial edit of such a structure is still the identity against it
+    trivial = edit_structure(s1, [{"triangle": 1, "scale_height": 1.0}])
+    assert np.abs(recolor(c, s1, trivial) - c).max() <= TOL
+    # a structure file's turns without the edit history give the same result
+    loaded = s0.replace(turns_deg=turns)
+    assert np.abs(recolor(c, loaded, loaded) - c).max() <= TOL
+
+
+def test_turns_are_relative_to_the_source():
+    s0 = ring(3, offset_deg=10.0)
+    c = np.random.default_rng(1).uniform(0, 1, (5000, 3)).astype(np.float32)
+    # rotate 190, then 10 more from the edited structure: 10 degrees relative to it
+    s1 = edit_structure(s0, [{"triangle": 0, "rotate_deg": 190}])
+    s2 = edit_structure(s1, [{"triangle": 0, "rotate_deg": 10}])
+    np.testing.assert_allclose(np.degrees(vertex_rotations(s0, s1)), [190, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(np.degrees(vertex_rotations(s1, s2)), [10, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(np.degrees(vertex_rotations(s0, s2)), [200, 0, 0], atol=1e-9)
+    out1 = recolor(c, s0, s1)
+    out2 = recolor(out1, s1, s2)
+    assert np.abs(out2 - recolor_reference(out1, s1, s2)).max() <= TOL
+    assert np.isfinite(out2).all() and np.abs(out2 - out1).max() < 0.2     # a small step
+    # uniform rotations compose exactly: 190 then 10 is 200
+    u1 = edit_structure(s0, [{"triangle": i, "rotate_deg": 190} for i in range(3)])
+    u2 = edit_structure(u1, [{"triangle": i, "rotate_deg": 10} for i in range(3)])
+    expected = rotate_about_axis(c.astype(np.float64), 200.0, s0.frame)
+    assert np.abs(recolor(recolor(c, s0, u1), u1, u2) - expected).max() <= 2 * TOL
+    assert np.abs(recolor(c, s0, u2) - expected).max() <= TOL
+    # a whole turn first, then 10 degrees: the same as 10 degrees from the original
+    w1 = edit_structure(s0, [{"triangle": 0, "rotate_deg": 360}])
+    w2 = edit_structure(w1, [{"triangle": 0, "rotate_deg": 10}])
+    direct = edit_structure(s0, [{"triangle": 0, "rotate_deg": 10}])
+    np.testing.assert_allclose(np.degrees(vertex_rotations(w1, w2)), [10, 0, 0], atol=1e-9)
+    assert np.abs(recolor(c, w1, w2) - recolor(c, s0, direct)).max() <= TOL
+    # a target without turns: the short way round, whatever the source's turns
+    assert np.degrees(vertex_rotations(s1, s1.replace(turns_deg=None)))[0] == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("offset", [0.0, 90.0, 175.0])
+def test_kernel_accuracy_for_large_sector_amplification(offset):
+    """The documented bound: 1e-5 against the reference for |Q| = |1 + drho/delta| up to 50."""
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(
+        np.radians([offset, offset + 1.0, offset - 120.0]), np.full(3, 0.4), np.full(3, 0.8)))
+    t = edit_structure(s, [{"triangle": 1, "rotate_deg": 49.0}])            # Q = 50
+    rng = np.random.default_rng(2)
+    th = np.radians(offset + rng.uniform(-0.1, 1.1, 20000))
+    c = fr.from_cylindrical(th, rng.uniform(0.05, 0.5, th.size),
+                            rng.uniform(0.0, 1.5, th.size)).astype(np.float32)
+    assert np.abs(recolor(c, s, t) - recolor_reference(c, s, t)).max() <= TOL
+
+
 def test_folding_warns_and_stays_continuous():
     s = ring(3, offset_deg=0.0)
     assert recolor_warnings(s, s) == []

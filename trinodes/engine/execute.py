@@ -24,12 +24,17 @@ from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
 from .pixels import blend, mask_weight
-from .fuse import fused_apply, plan_fusion
+from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag
 
 #: Images from a streamable source with at least this many pixels are processed in strips.
 DEFAULT_STREAM_PIXELS = 16 * 1024 * 1024
+
+#: Pixels per strip when ``strip_rows`` is not given: the rows are this over the image width,
+#: within 16 .. DEFAULT_STRIP_ROWS (256 rows of a 2K frame, 64 of an 8K one), so that the arrays a
+#: strip passes through stay a few MiB whatever the width.
+DEFAULT_STRIP_PIXELS = 512 * 1024
 
 __all__ = ["Executor", "RenderResult"]
 
@@ -47,6 +52,7 @@ class RenderResult:
     streamed: list = field(default_factory=list)
     up_to_date: list = field(default_factory=list)
     fused: list = field(default_factory=list)
+    baked: list = field(default_factory=list)
 
     @property
     def from_cache(self) -> list:
@@ -59,8 +65,11 @@ class Executor:
     """Run a validated graph with a resolved colour context."""
 
     def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
-                 stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int = DEFAULT_STRIP_ROWS,
-                 fuse: bool = True, disk_cache=None):
+                 stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int | None = None,
+                 fuse: bool = True, disk_cache=None, quality: str = "exact",
+                 preview_size: int = 33, preview_shaper: str = "auto"):
+        if quality not in QUALITIES:
+            raise ValueError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
         self.graph = graph
         self.color = color
         self.cache = cache if cache is not None else MemoryCache()
@@ -69,7 +78,11 @@ class Executor:
         self.stream_pixels = stream_pixels
         self.strip_rows = strip_rows
         self.fuse = fuse
+        self.quality = quality
+        self.preview_size = int(preview_size)
+        self.preview_shaper = preview_shaper
         self.fused = {}
+        self.values = {}
         self.fused_processors = {}
         self.disk = DiskCache(disk_cache) if isinstance(disk_cache, str) else disk_cache
         self._instances = {}
@@ -95,9 +108,15 @@ class Executor:
             params = self._params(cls, nd)
             up = {port: f"{keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
                   for port, ref in sorted(nd.inputs.items())}
-            extra = cls().key_extra(Params(params), self._ctx(name))
+            extra = cls().key_extra(Params(params), self._ctx(name)) + self._quality_key(name)
             keys[name] = content_key(nd.op, params, up, self._color_id(), extra)
         return keys
+
+    def _quality_key(self, name) -> str:
+        """Key material of a node whose output a ``preview`` render bakes (changes downstream keys)."""
+        if self.quality == "exact" or not self.fuse or not bakes_node(self, name):
+            return ""
+        return f"|{self.quality}:{self.preview_size}:{self.preview_shaper}"
 
     def _color_id(self) -> str:
         return f"{self.color.cache_id}|{self.color.working_space}"
@@ -146,6 +165,15 @@ class Executor:
         with reader:
             return reader.width * reader.height >= self.stream_pixels
 
+    def _strip_rows(self, region) -> int:
+        """``strip_rows``, or rows of about DEFAULT_STRIP_PIXELS of the region's source."""
+        if self.strip_rows:
+            return self.strip_rows
+        source = region.source
+        with self.instance(source).stream_reader(self.params_of(source), self._ctx(source)) as r:
+            width = max(1, r.width)
+        return max(16, min(DEFAULT_STRIP_ROWS, DEFAULT_STRIP_PIXELS // width))
+
     # -- running -------------------------------------------------------------------------------
     def run(self, targets=None) -> RenderResult:
         order = self.plan(targets)
@@ -162,18 +190,20 @@ class Executor:
         wanted = set(targets or [])
         regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,
                                self._can_stream)
-        self.fused = plan_fusion(self, order, wanted) if self.fuse else {}
+        self.fused = plan_fusion(self, order, wanted, self.quality) if self.fuse else {}
         virtual = set().union(*[r.chain | {r.source} for r in regions]) if regions else set()
         fused_inner = {n for group in self.fused.values() for n in group[:-1]}
         streamed = {c: r for r in regions for c in r.consumers}
         pinned = {parse_ref(ref)[0] for n in virtual for port, ref in self.graph.nodes[n].inputs.items()
                   if port != "image"}
         pinned |= {parse_ref(self.graph.nodes[g[0]].inputs["image"])[0] for g in self.fused.values()}
+        pinned |= {parse_ref(ref)[0] for g in self.fused.values() for n in g  # a bake's structures
+                   for port, ref in self.graph.nodes[n].inputs.items() if port != "image"}
         consumers = {n: 0 for n in order}
         for name in order:
             for ref in self.graph.nodes[name].inputs.values():
                 consumers[parse_ref(ref)[0]] += 1
-        values = {}
+        values = self.values = {}
         for i, name in enumerate(order):
             if self.progress:
                 self.progress(i, len(order), name)
@@ -188,6 +218,7 @@ class Executor:
                     values.pop(src, None)  # free what no later node needs
         result.streamed = sorted(virtual)
         result.fused = sorted(fused_inner)
+        result.baked = sorted(n for g in self.fused.values() if is_baked(self, g) for n in g)
         result.outputs = {n: values[n] for n in order if n in values and (not wanted or n in wanted)}
         return result
 
@@ -206,7 +237,7 @@ class Executor:
         start = time.perf_counter()
         try:
             if region is not None:
-                outputs = run_stream_pass(self, region, name, values, self.strip_rows)
+                outputs = run_stream_pass(self, region, name, values, self._strip_rows(region))
             elif name in self.fused:
                 first = self.graph.nodes[self.fused[name][0]]
                 image = self._input_value(values, first.inputs["image"])

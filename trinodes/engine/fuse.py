@@ -1,17 +1,33 @@
 """
-Fusing chains of OCIO-expressible colour nodes
-==============================================
+Fusing chains of colour nodes
+=============================
 
-Consecutive colour nodes that are each one OCIO transform (``colorspace``, ``exposure``, ``cdl``,
-``saturation``, ...) are applied as a single fused OCIO processor (OCIO merges and optimises the
-chain), in one pass over the pixels and split across the thread budget, instead of one pass per
-node.
+``exact`` quality (the default): consecutive colour nodes that are each one OCIO transform
+(``colorspace``, ``exposure``, ``cdl``, ``saturation``, ...) are applied as a single fused OCIO
+processor (OCIO merges and optimises the chain), in one pass over the pixels and split across the
+thread budget, instead of one pass per node.
+
+``preview`` quality: every maximal chain of colour nodes without a mask that holds at least one
+node that is not an OCIO transform (``recolor``, ``structural_filter``, ``gamut_reproject``, any
+plugin point operator) is baked into ``shaper -> Lut3D`` (:mod:`.preview`) and applied as one
+processor; chains of OCIO transforms only are fused exactly, as above.
 
 A run of nodes fuses when each one after the first takes the previous one's image, the earlier
-ones have no other consumer and are not render targets, none has a mask or a ``mix`` below 1, and
-all agree on ``premult``.
+ones have no other consumer and are not render targets, none has a mask, and all agree on
+``premult``; exact fusion also needs every ``mix`` at 1 (a baked chain evaluates ``mix``).
 
-Public API: :func:`plan_fusion`, :func:`fused_apply`.
+Public API: :data:`QUALITIES` (registry), :func:`plan_fusion`, :func:`fused_apply`,
+:func:`is_baked`, :func:`bakes_node`, :func:`apply_processor`, :data:`LINE_PIXELS`.
+
+Examples
+--------
+>>> from trinodes.engine.graph import Graph
+>>> g = Graph()
+>>> _ = g.add("src", "pattern", kind="hue_sweep", width=8, height=2)
+>>> _ = g.add("ev", "exposure", inputs={"image": "src"}, stops=1.0)
+>>> _ = g.add("sat", "saturation", inputs={"image": "ev"}, saturation=1.2)
+>>> g.render(targets=["sat"]).fused
+['ev']
 """
 
 from __future__ import annotations
@@ -22,26 +38,42 @@ import numpy as np
 import PyOpenColorIO as ocio
 
 from ..color.image import Image
+from ..threads import parallel_rows
 from .graph import parse_ref
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
-__all__ = ["plan_fusion", "fused_apply"]
+__all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "apply_processor",
+           "LINE_PIXELS"]
+
+#: Pixels per row of the image geometry handed to OCIO: OCIO converts one row at a time through a
+#: scratch buffer, so a whole block passed as a single row runs about 3x slower.
+LINE_PIXELS = 2048
+
+
+# -- which nodes may join a run --------------------------------------------------------------------
+
+def _is_transform(executor, name) -> bool:
+    """A colour node that is one OCIO transform (no own ``apply``, no working-space conversion)."""
+    node = executor.instance(name)
+    return (isinstance(node, ColorNode) and not node.working_space
+            and type(node).transform is not ColorNode.transform)
 
 
 def _fusable(executor, name) -> bool:
-    node = executor.instance(name)
-    if not isinstance(node, ColorNode) or node.working_space:
-        return False
-    if type(node).transform is ColorNode.transform:
+    if not _is_transform(executor, name):
         return False
     nd = executor.graph.nodes[name]
-    p = executor.params_of(name)
-    return "mask" not in nd.inputs and p.get("mix", 1.0) == 1.0
+    return "mask" not in nd.inputs and executor.params_of(name).get("mix", 1.0) == 1.0
 
 
-def plan_fusion(executor, order, targets) -> dict:
-    """Map the last node of each fusable run (two nodes or more) to the run's names, in order."""
+def _bakeable(executor, name) -> bool:
+    node = executor.instance(name)
+    return isinstance(node, ColorNode) and "mask" not in executor.graph.nodes[name].inputs
+
+
+def _runs(executor, order, targets, member) -> dict:
+    """Map the last node of each maximal run of ``member`` nodes to the run's names, in order."""
     graph = executor.graph
     users = {n: [] for n in order}
     for name in order:
@@ -51,22 +83,67 @@ def plan_fusion(executor, order, targets) -> dict:
                 users[src].append(name)
     previous = {}
     for name in order:
-        if not _fusable(executor, name):
+        if not member(executor, name):
             continue
         src = parse_ref(graph.nodes[name].inputs["image"])[0]
-        if (src in users and _fusable(executor, src) and users[src] == [name]
+        if (src in users and member(executor, src) and users[src] == [name]
                 and src not in targets
                 and executor.params_of(src).premult == executor.params_of(name).premult):
             previous[name] = src
     groups, inner = {}, set(previous.values())
     for name in order:
-        if name in previous and name not in inner:
+        if member(executor, name) and name not in inner:
             run = [name]
             while run[-1] in previous:
                 run.append(previous[run[-1]])
             groups[name] = run[::-1]
     return groups
 
+
+# -- plans by quality ------------------------------------------------------------------------------
+
+def _plan_exact(executor, order, targets) -> dict:
+    return {last: run for last, run in _runs(executor, order, targets, _fusable).items()
+            if len(run) > 1}
+
+
+def _plan_preview(executor, order, targets) -> dict:
+    baked = {last: run for last, run in _runs(executor, order, targets, _bakeable).items()
+             if is_baked(executor, run)}
+    members = {n for run in baked.values() for n in run}
+    exact = {last: run for last, run in _plan_exact(executor, order, targets).items()
+             if not members & set(run)}
+    return {**exact, **baked}
+
+
+#: Quality name -> planner ``(executor, order, targets) -> {last node: [run names]}``.
+QUALITIES = {"exact": _plan_exact, "preview": _plan_preview}
+
+
+def plan_fusion(executor, order, targets, quality: str = "exact") -> dict:
+    """Map the last node of each fused run to the run's names, in order.
+
+    ``exact``: runs of two or more OCIO-transform nodes. ``preview``: also every maximal run of
+    unmasked colour nodes holding a node that is not an OCIO transform (baked; a run may be one
+    node).
+    """
+    if quality not in QUALITIES:
+        raise ValueError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
+    return QUALITIES[quality](executor, order, targets)
+
+
+def bakes_node(executor, name) -> bool:
+    """Whether ``preview`` quality bakes node ``name``: an unmasked colour node that is not an OCIO
+    transform (it always lies in a baked run, if only of itself)."""
+    return _bakeable(executor, name) and not _is_transform(executor, name)
+
+
+def is_baked(executor, group) -> bool:
+    """Whether a fused run is baked into a LUT (it holds a node that is not an OCIO transform)."""
+    return any(not _is_transform(executor, name) for name in group)
+
+
+# -- applying --------------------------------------------------------------------------------------
 
 def _group_transform(executor, group, image_space):
     transforms, space = [], image_space
@@ -80,19 +157,74 @@ def _group_transform(executor, group, image_space):
     return ocio.GroupTransform(transforms), space
 
 
+def _build_processor(executor, group, image_space):
+    if is_baked(executor, group):
+        from .preview import bake_chain, preview_processor
+
+        transform, space, _ = bake_chain(executor, group, image_space,
+                                         size=getattr(executor, "preview_size", 33),
+                                         shaper=getattr(executor, "preview_shaper", "auto"))
+        return preview_processor(transform), space
+    transform, space = _group_transform(executor, group, image_space)
+    return executor.color.transform_processor(transform), space
+
+
+def apply_processor(processor, rgb, threads=None, out=None) -> np.ndarray:
+    """Apply an OCIO CPU processor to C-contiguous float32 ``(..., 3)`` colour.
+
+    In place, or from ``rgb`` into ``out`` (same shape; ``rgb`` is then left as it is). Pixels are
+    split in blocks across ``threads`` (default: the thread budget), each handed to OCIO as rows of
+    :data:`LINE_PIXELS` pixels. Returns the array written.
+
+    Examples
+    --------
+    >>> proc = ocio.Config.CreateRaw().getProcessor(
+    ...     ocio.MatrixTransform.Scale([2.0, 2.0, 2.0, 1.0])).getDefaultCPUProcessor()
+    >>> apply_processor(proc, np.ones((3, 3), np.float32))[0].tolist()
+    [2.0, 2.0, 2.0]
+    """
+    dst = rgb if out is None else out
+    src_flat, dst_flat = rgb.reshape(-1, 3), dst.reshape(-1, 3)
+    base = src_flat.ctypes.data
+
+    def block(part):  # a contiguous block of src_flat: the same rows of dst_flat
+        lo = (part.ctypes.data - base) // src_flat.strides[0]
+        _apply_rows(processor, part, None if out is None else dst_flat[lo:lo + part.shape[0]])
+
+    if src_flat.shape[0]:
+        parallel_rows(block, src_flat, threads)
+    return dst
+
+
+def _apply_rows(processor, src, dst=None):
+    """One contiguous block of pixels (into ``dst``, or in place), as full rows of LINE_PIXELS
+    and a last short row."""
+    full = src.shape[0] // LINE_PIXELS * LINE_PIXELS
+    parts = ((0, full, LINE_PIXELS, full // LINE_PIXELS),
+             (full, src.shape[0], src.shape[0] - full, 1))
+    for a, b, width, height in parts:
+        if b <= a:
+            continue
+        descs = [ocio.PackedImageDesc(x[a:b], width, height, 3) for x in (src, dst)
+                 if x is not None]
+        processor.apply(*descs)
+
+
 def fused_apply(executor, group, image: Image) -> Image:
     """Apply a fused run of nodes to an image (or a strip of one)."""
     key = (tuple(group), image.colorspace)
     if key not in executor.fused_processors:
-        transform, space = _group_transform(executor, group, image.colorspace)
-        executor.fused_processors[key] = (executor.color.transform_processor(transform), space)
+        executor.fused_processors[key] = _build_processor(executor, group, image.colorspace)
     processor, space = executor.fused_processors[key]
     if processor.isNoOp():
         return replace(image, colorspace=space)
-    rgb, alpha = np.array(image.rgb), image.alpha
+    rgb, alpha = image.rgb, image.alpha
     if alpha is not None and executor.params_of(group[0]).premult:
-        rgb = executor.color.apply(processor, unpremultiply(rgb, alpha))
-        rgb = premultiply(rgb, alpha)
+        rgb = premultiply(apply_processor(processor, unpremultiply(rgb, alpha)), alpha)
+    elif rgb.flags.c_contiguous:
+        rgb = apply_processor(processor, rgb, out=np.empty(rgb.shape, np.float32))
     else:
-        rgb = executor.color.apply(processor, rgb)
+        rgb = apply_processor(processor, np.array(rgb, dtype=np.float32, order="C"))
+    if len(image.channels) == 3:  # the new pixels are the whole image: no copy
+        return image.with_pixels(rgb, space)
     return image.with_rgb(rgb, space)

@@ -20,11 +20,20 @@ contains the axis: in the axis frame, triangle ``i`` lies in the half-plane at `
 it, and the normal part alone lets most triangles be skipped. Both give the same distances
 (to rounding). All kernels are numba ``prange`` loops computing in float64 whatever the input
 dtype.
+
+Ties (METHOD.md: ``argmin_i d_i``, ties to the lowest index) are exact: where the closest point
+lies on the axis segment, which every triangle shares (colours behind several triangles, below
+black, above white), the structure kernels compute ``d^2`` canonically from quantities that do not
+depend on the triangle (the squared distance across the axis plus the height past the clamp), so
+equal distances are equal floats and a strict ``<`` keeps the lowest index. (For a non-flat
+triangle the 3-D :func:`triangle_distance` computes a closest point on the shared edge from the
+shared corners and the colour only, so its exact ties are exact as well.) The fit's sums
+(:func:`assign_accumulate`) are bitwise the same whatever the thread count: chunks fixed by the
+number of points, added in chunk order.
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numba import njit, prange
 
@@ -40,6 +49,18 @@ _DEGENERATE_EPS = 1e-20
 _FLAT_VERTEX_EPS = 1e-12
 
 _JIT = dict(cache=True, fastmath=False)
+
+#: :func:`assign_accumulate` sums over fixed chunks of at least ``_ASSIGN_CHUNK_MIN`` points, at
+#: most ``_ASSIGN_CHUNKS`` of them, reduced in chunk order: the chunking depends on the number of
+#: points only, so the sums (and the fit) are bitwise the same whatever the thread count.
+_ASSIGN_CHUNKS = 64
+
+#: A point whose squared distance from the axis line is at most ``_AXIS_SNAP * |c - b|^2`` (8
+#: float64 ulps of ``|c - b|``, several times the rounding error of its frame coordinates) is on
+#: the axis: the structure kernels take ``x = y = 0`` for it, so a grey is exactly on every
+#: triangle (an exact tie, index 0) whatever way its rounding error points.
+_AXIS_SNAP = (8.0 * 2.0 ** -53) ** 2
+_ASSIGN_CHUNK_MIN = 1024
 
 
 # --------------------------------------------------------------------------------------------
@@ -145,6 +166,9 @@ def _closest_in_plane(x, h, L, rt, ht, cc, degenerate):
 
     Ericson's regions with the six dot products written out for a triangle whose first edge is
     the axis ``x = 0``. A flat triangle (``rt ~ 0``) is the axis segment spanning all corners.
+    The axis edge's region test uses ``vc = d1 d4 - d3 d2`` in its closed form ``L^2 rt x``,
+    whose sign is exact: a point with ``x <= 0`` at a height on the axis segment is always
+    given the axis (where its squared distance is computed canonically by the caller).
     """
     if degenerate:
         return 0.0, min(max(h, min(0.0, ht)), max(L, ht))
@@ -156,7 +180,7 @@ def _closest_in_plane(x, h, L, rt, ht, cc, degenerate):
     d4 = d2 - ht * L
     if d3 >= 0.0 and d4 <= d3:
         return 0.0, L
-    vc = d1 * d4 - d3 * d2
+    vc = L * L * rt * x  # = d1 d4 - d3 d2, without the cancellation
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         return 0.0, L * (d1 / (d1 - d3))
     d5 = L * (h - ht)
@@ -183,7 +207,10 @@ def _nearest_one(points, n, fp, tp):
     In the frame of the axis each triangle lies in the half-plane at ``theta_i``; the distance
     splits into the part normal to that plane and a 2-D distance inside it. The normal part
     (plus the in-plane part on the far side of the axis) bounds ``d^2`` from below and lets most
-    triangles be skipped.
+    triangles be skipped. When the closest point is on the axis (``x_P == 0``) the squared
+    distance is computed canonically, ``(h - h_P)^2 + (x^2 + y^2)``, from quantities that do not
+    depend on the triangle, so exact ties (colours behind several triangles, below black, above
+    white) are equal floats and the strict ``<`` gives the lowest index.
     """
     dx = float(points[n, 0]) - fp[0]
     dy = float(points[n, 1]) - fp[1]
@@ -192,15 +219,19 @@ def _nearest_one(points, n, fp, tp):
     y = dx * fp[6] + dy * fp[7] + dz * fp[8]
     h = dx * fp[9] + dy * fp[10] + dz * fp[11]
     L = fp[12]
+    rr = x * x + y * y
+    if rr <= _AXIS_SNAP * (rr + h * h):  # on the axis to float64 precision
+        x = y = rr = 0.0
     best, bi, bqx, bqh = np.inf, 0, 0.0, 0.0
     for i in range(tp.shape[0]):
         xr = x * tp[i, 0] + y * tp[i, 1]
         z = y * tp[i, 0] - x * tp[i, 1]
         bound = z * z + xr * xr if xr < 0.0 else z * z
-        if bound >= best:  # exact: d^2 >= bound in floating point too
-            continue
+        if bound >= best:  # d^2 >= bound (to rounding where d^2 is canonical: then a skipped
+            continue       # triangle is at most a rounding-level tie, never an exact one)
         qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
-        dd = z * z + (xr - qx) ** 2 + (h - qh) ** 2
+        dh2 = (h - qh) ** 2
+        dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
         if dd < best:  # strict: ties go to the lowest index
             best, bi, bqx, bqh = dd, i, qx, qh
     return bi, best, bqx, bqh
@@ -372,6 +403,17 @@ def nearest_triangle(points, structure, return_point=False):
     return idx.reshape(lead), d.reshape(lead)
 
 
+def assign_chunks(n: int) -> int:
+    """Number of chunks :func:`assign_accumulate` splits ``n`` points into (from ``n`` only).
+
+    Examples
+    --------
+    >>> assign_chunks(10), assign_chunks(10_000), assign_chunks(10 ** 7)
+    (1, 10, 64)
+    """
+    return max(1, min(_ASSIGN_CHUNKS, -(-n // _ASSIGN_CHUNK_MIN)))
+
+
 def assign_accumulate(points, weights, black, white, vertices):
     """Nearest-triangle labels and per-triangle weighted sums in one pass (used by the fit).
 
@@ -393,6 +435,10 @@ def assign_accumulate(points, weights, black, white, vertices):
     wsum_d : ndarray, shape (k,)
         ``sum w d``.
 
+    The sums are bitwise reproducible: the points are split into :func:`assign_chunks` ``(N)``
+    chunks (independent of the thread count), each summed in point order, and the chunks are
+    added in chunk order.
+
     Examples
     --------
     >>> out = assign_accumulate(np.array([[0.8, 0.1, 0.1]]), np.ones(1), (0, 0, 0), (1, 1, 1),
@@ -404,7 +450,11 @@ def assign_accumulate(points, weights, black, white, vertices):
     fp, tp = structure_params(black, white, vertices)
     n = pts.shape[0]
     labels = np.empty(n, dtype=np.int32)
-    nchunks = max(1, min(numba.get_num_threads(), n))
+    nchunks = assign_chunks(n)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
-    sums = _assign_kernel(pts, weights, fp, tp, nchunks, labels).sum(axis=0)[:-1]
+    per_chunk = _assign_kernel(pts, weights, fp, tp, nchunks, labels)
+    sums = per_chunk[0].copy()
+    for c in range(1, nchunks):  # a fixed order (numpy's own reduction order is not specified)
+        sums += per_chunk[c]
+    sums = sums[:-1]
     return labels, sums[:, :3], sums[:, 3], sums[:, 4]

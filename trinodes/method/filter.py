@@ -8,7 +8,7 @@ above 1 spread colours away from the structure.
 
 Public API: :func:`structural_filter`, :func:`structural_filter_reference`,
 :func:`closest_on_triangles`, :func:`nearest_index`, :func:`nearest_index_reference`,
-:data:`FILTER_MODES`, :data:`TIE_TOL`, :data:`UNROLL`.
+:data:`FILTER_MODES`, :data:`UNROLL`.
 
 Modes (registry :data:`FILTER_MODES`, name -> function):
 
@@ -30,15 +30,24 @@ with the exact 3-D :func:`trinodes.method.distance.triangle_distance` to about 1
 (:func:`closest_on_triangles`, tested).
 
 - ``nearest``: float32 SIMD kernel for up to :data:`UNROLL` triangles (padded; larger ``k`` use a
-  scalar loop). Squared distances within :data:`TIE_TOL` ``|c - b|^2`` of the smallest count as
-  ties, so that exact ties (colours nearest to the shared axis edge, black or white), which
-  differ by rounding only, go to the lowest index as METHOD.md says; the reference applies the
-  same rule to the exact distances.
+  scalar loop). Ties are exact, as METHOD.md says (``argmin_i d_i``, ties to the lowest index, by
+  a strict ``<``): the ties that occur are colours whose closest point on several triangles lies
+  on the shared axis segment (colours behind them, below black, above white), and there the
+  squared distance is computed *canonically*, from quantities that do not depend on the
+  triangle, ``d^2 = (h - clamp(h))^2 + (X^2 + Y^2)`` (``X, Y`` the colour's coordinates across
+  the axis, ``clamp`` to the triangle's axis extent, ``[0, L]`` unless its vertex is on the axis),
+  so equal distances are equal floats (and a colour on the axis to float32 precision, a grey,
+  is taken as exactly on it, so it ties with every triangle). No tolerance band: a colour on one triangle (``d = 0``)
+  is never given to a nearer-indexed neighbour. Colours whose two smallest distances differ by a
+  few rounding errors only (about 1e-7 ``|c - b|^2`` in float32) may go either way; there both
+  choices are right to that precision. The reference applies the same canonical distance to the
+  exact 3-D distances (:func:`nearest_index_reference`).
 - ``soft``: float64 (the weights ``exp(-d^2/sigma^2)`` amplify errors in ``d^2`` by
   ``1/sigma^2``), weights normalised online, scalar (``exp`` is a libm call).
 
-The kernels agree with :func:`structural_filter_reference` to 1e-5 (outside the tie band in
-``nearest`` mode, where either choice is right). NaN colours give NaN.
+The kernels agree with :func:`structural_filter_reference` to 1e-5 (in ``nearest`` mode apart
+from colours whose two nearest triangles are equally near to float32 rounding, where either
+choice is right). NaN colours give NaN.
 """
 
 from __future__ import annotations
@@ -62,17 +71,27 @@ __all__ = [
     "nearest_index",
     "nearest_index_reference",
     "FILTER_MODES",
-    "TIE_TOL",
     "UNROLL",
 ]
 
 #: Numbers per triangle in the kernels' constant table (see :func:`_triangle_consts`).
 _TC = 11
 
-#: Squared distances within ``TIE_TOL * |c - b|^2`` of the smallest count as ties (the lowest
-#: index wins): exact ties (colours nearest to the shared axis edge, black or white) differ by
-#: rounding only, about 1e-7 relative in the float32 kernel.
-TIE_TOL = 1e-6
+#: A colour whose squared radius is at most ``_AXIS_SNAP32 * |c - b|^2`` (a radius below 8 float32
+#: ulps of ``|c - b|``, about 5x the rounding error of its float32 frame coordinates ``X, Y``) is
+#: on the axis as far as float32 can tell: the nearest kernels take ``X = Y = 0`` for it, so a
+#: grey is exactly on every triangle (an exact tie, index 0) instead of nearest to whichever
+#: triangle its rounding error happens to point at. Its distances change by at most that radius.
+_AXIS_SNAP32 = (8.0 * 2.0 ** -24) ** 2
+
+#: The reference counts a closest point within ``_REF_AXIS_EPS * L`` of the axis as on the axis
+#: (its distance is then computed canonically). Closest points on the axis segment come out of
+#: the float64 3-D distance within about 1e-16 ``|c|`` of it; replacing the distance of a point
+#: within ``eps`` of the axis by the canonical one changes it by at most ``eps``.
+_REF_AXIS_EPS = 1e-12
+
+
+_SNAP32 = F32(_AXIS_SNAP32)
 
 
 # --------------------------------------------------------------------------------------------
@@ -139,7 +158,9 @@ def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
     Branch-free version of Ericson's region method (*Real-Time Collision Detection*, 5.1.5):
     the Voronoi region is told by signs of dot products (first-order quantities, so a float32
     result is accurate to rounding; comparing squared distances of candidates would not be) and
-    the point is projected on that feature. A flat triangle (``hi > 0``: vertex on the axis) is
+    the point is projected on that feature. The axis edge's ``vc = d1 d4 - d3 d2`` is computed
+    in its closed form ``L^2 rt px`` (exact sign: a point on or behind the axis plane at a height
+    within ``[0, L]`` always gets the axis). A flat triangle (``hi > 0``: vertex on the axis) is
     the axis segment ``[lo, hi]``. ``zero``, ``one`` fix the precision (float32 or float64).
     """
     d1 = L * ph                                     # ab.ap
@@ -148,7 +169,7 @@ def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
     d4 = d2 - ht * L                                # ac.bp
     d5 = d1 - L * ht                                # ab.cp
     d6 = d2 - (ht * ht + rt * rt)                   # ac.cp
-    vc = d1 * d4 - d3 * d2
+    vc = L * L * rt * px                            # = d1 d4 - d3 d2, sign exact (axis edge)
     vb = d5 * d2 - d1 * d6
     va = d3 * d6 - d5 * d4
     on_axis = (((d1 <= zero) & (d2 <= zero)) | ((d3 >= zero) & (d4 <= d3))
@@ -172,11 +193,14 @@ def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
 
 
 @njit(inline="always", **JIT)
-def _tri32(X, Y, h, fs, L, tc, j):
+def _tri32(X, Y, h, rr, fs, L, tc, j):
     """Closest point ``P - b`` (RGB) on triangle ``j`` and ``|c - P|^2``, float32.
 
-    ``(X, Y, h)`` are the frame coordinates ``(c - b).u``, ``(c - b).v``, ``(c - b).a``; ``fs``
-    the frame constants, ``tc`` the triangle table (see :func:`_triangle_consts`).
+    ``(X, Y, h)`` are the frame coordinates ``(c - b).u``, ``(c - b).v``, ``(c - b).a``,
+    ``rr = X^2 + Y^2``; ``fs`` the frame constants, ``tc`` the triangle table (see
+    :func:`_triangle_consts`). When the closest point is on the axis (``qx == 0``) the squared
+    distance is the canonical ``(h - qh)^2 + rr``, the same float for every triangle whose closest
+    point it is (exact ties stay exact).
     """
     o = _TC * j
     cos_t, sin_t = F32(tc[o]), F32(tc[o + 1])
@@ -184,20 +208,22 @@ def _tri32(X, Y, h, fs, L, tc, j):
     yp = cos_t * Y - sin_t * X                      # along the plane's normal
     qh, qx = _closest2d(h, xp, L, F32(tc[o + 2]), F32(tc[o + 3]), F32(tc[o + 5]),
                         F32(tc[o + 6]), F32(tc[o + 4]), F32(tc[o + 10]), F0, F1)
-    d2 = (h - qh) * (h - qh) + (xp - qx) * (xp - qx) + yp * yp
+    dh2 = (h - qh) * (h - qh)
+    d2 = dh2 + rr if qx == F0 else dh2 + (xp - qx) * (xp - qx) + yp * yp
     return (qh * F32(fs[9]) + qx * F32(tc[o + 7]), qh * F32(fs[10]) + qx * F32(tc[o + 8]),
             qh * F32(fs[11]) + qx * F32(tc[o + 9]), d2)
 
 
 @njit(inline="always", **JIT)
-def _tri64(X, Y, h, fs, L, tc, j):
+def _tri64(X, Y, h, rr, fs, L, tc, j):
     """:func:`_tri32` in float64 (soft weights need accurate squared distances)."""
     o = _TC * j
     xp = tc[o] * X + tc[o + 1] * Y
     yp = tc[o] * Y - tc[o + 1] * X
     qh, qx = _closest2d(h, xp, L, tc[o + 2], tc[o + 3], tc[o + 5], tc[o + 6], tc[o + 4],
                         tc[o + 10], 0.0, 1.0)
-    d2 = (h - qh) * (h - qh) + (xp - qx) * (xp - qx) + yp * yp
+    dh2 = (h - qh) * (h - qh)
+    d2 = dh2 + rr if qx == 0.0 else dh2 + (xp - qx) * (xp - qx) + yp * yp
     return (qh * fs[9] + qx * tc[o + 7], qh * fs[10] + qx * tc[o + 8],
             qh * fs[11] + qx * tc[o + 9], d2)
 
@@ -224,21 +250,28 @@ def _coords64(c0, c1, c2, fs):
 
 
 @njit(inline="always", **JIT)
-def _nearer(state, X, Y, h, fs, L, tc, g, j, tol):
-    """Fold triangle ``j`` into ``state = (best d^2, P - b, 1 - f)`` (if nearer by ``tol``)."""
+def _nearer(state, X, Y, h, fs, L, tc, g, j, rr):
+    """Fold triangle ``j`` into ``state = (best d^2, P - b, 1 - f)`` (if strictly nearer)."""
     best, Px, Py, Pz, G = state
-    qx, qy, qz, d2 = _tri32(X, Y, h, fs, L, tc, j)
-    take = d2 < best - tol                          # ties (within tol) go to the lowest index
+    qx, qy, qz, d2 = _tri32(X, Y, h, rr, fs, L, tc, j)
+    take = d2 < best                                # exact ties go to the lowest index
     return ((d2 if take else best), (qx if take else Px), (qy if take else Py),
             (qz if take else Pz), (F32(g[j]) if take else G))
 
 
 @njit(inline="always", **JIT)
-def _nearest_start(px, n, fs, tie):
-    """Frame coordinates of pixel ``n``, its tie tolerance and the empty nearest-state."""
+def _nearest_start(px, n, fs):
+    """Frame coordinates of pixel ``n``, ``X^2 + Y^2`` and the empty nearest-state.
+
+    ``X = Y = 0`` for a colour on the axis to float32 precision (see ``_AXIS_SNAP32``).
+    """
     X, Y, h, dx, dy, dz = _coords32(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
-    tol = tie * (X * X + Y * Y + h * h)
-    return X, Y, h, dx, dy, dz, tol, (F32(np.inf), F0, F0, F0, F0)
+    rr = X * X + Y * Y
+    grey = rr <= _SNAP32 * (rr + h * h)
+    X = F0 if grey else X
+    Y = F0 if grey else Y
+    rr = F0 if grey else rr
+    return X, Y, h, dx, dy, dz, rr, (F32(np.inf), F0, F0, F0, F0)
 
 
 @njit(inline="always", **JIT)
@@ -251,23 +284,23 @@ def _nearest_store(px, out, n, st, dx, dy, dz):
 
 
 @njit(**JIT)
-def _nearest_fused(px, out, fs, L, tc, g, tie):
+def _nearest_fused(px, out, fs, L, tc, g):
     """Nearest mode on one block of up to four triangles (tuples ``tc``, ``g``), state in registers.
 
     The four triangles are written out as calls (inlined by numba, so there is no loop for LLVM
     to fail to unroll) and the pixel loop vectorises.
     """
     for n in range(px.shape[0] // 3):
-        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, tol)
+        X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, rr)
         _nearest_store(px, out, n, st, dx, dy, dz)
 
 
 @njit(**JIT)
-def _nearest_group(px, src, dst, fs, L, tc, g, tie):
+def _nearest_group(px, src, dst, fs, L, tc, g):
     """Fold four triangles (tuples ``tc``, ``g``) into the nearest-state of every pixel.
 
     ``src``/``dst`` hold the state ``(best d^2, P - b, 1 - f)`` interleaved, 5 numbers per
@@ -275,17 +308,17 @@ def _nearest_group(px, src, dst, fs, L, tc, g, tie):
     LLVM to fail to unroll) and the pixel loop vectorises.
     """
     for n in range(px.shape[0] // 3):
-        X, Y, h, dx, dy, dz, tol, _ = _nearest_start(px, n, fs, tie)
+        X, Y, h, dx, dy, dz, rr, _ = _nearest_start(px, n, fs)
         st = (src[5 * n], src[5 * n + 1], src[5 * n + 2], src[5 * n + 3], src[5 * n + 4])
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, tol)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, tol)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, rr)
+        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, rr)
         dst[5 * n], dst[5 * n + 1], dst[5 * n + 2], dst[5 * n + 3], dst[5 * n + 4] = st
 
 
 @njit(**JIT)
-def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, S):
+def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, S):
     """Nearest mode on one block: one group of four triangles (fused), or two.
 
     With two groups the state goes through ``S``, ``(2, 5 BLOCK)`` float32 scratch
@@ -293,7 +326,7 @@ def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, S):
     CPUs).
     """
     if n_groups == 1:
-        _nearest_fused(px, out, fs, L, tc0, g0, tie)
+        _nearest_fused(px, out, fs, L, tc0, g0)
         return
     m = px.shape[0] // 3
     A, B = S[0], S[1]
@@ -303,8 +336,8 @@ def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, S):
         A[5 * n + 2] = F0
         A[5 * n + 3] = F0
         A[5 * n + 4] = F0
-    _nearest_group(px, A, B, fs, L, tc0, g0, tie)
-    _nearest_group(px, B, A, fs, L, tc1, g1, tie)
+    _nearest_group(px, A, B, fs, L, tc0, g0)
+    _nearest_group(px, B, A, fs, L, tc1, g1)
     st = A
     for n in range(m):
         _nearest_store(px, out, n, (st[5 * n], st[5 * n + 1], st[5 * n + 2], st[5 * n + 3],
@@ -314,12 +347,12 @@ def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, S):
 
 
 @njit(**JIT)
-def _nearest_block_any(px, out, fs, L, tc, g, tie):
+def _nearest_block_any(px, out, fs, L, tc, g):
     """Nearest mode on one block, any number of triangles (arrays; a plain, scalar loop)."""
     for n in range(px.shape[0] // 3):
-        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
+        X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
         for j in range(len(g)):
-            st = _nearer(st, X, Y, h, fs, L, tc, g, j, tol)
+            st = _nearer(st, X, Y, h, fs, L, tc, g, j, rr)
         _nearest_store(px, out, n, st, dx, dy, dz)
 
 
@@ -328,10 +361,11 @@ def _soft_block(px, out, fs, L, tc, g, inv_s2):
     """Soft mode on one block, float64, weights normalised online (``exp`` is a libm call)."""
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz = _coords64(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+        rr = X * X + Y * Y
         low = np.inf
         wsum = Ax = Ay = Az = 0.0
         for j in range(len(g)):
-            qx, qy, qz, d2 = _tri64(X, Y, h, fs, L, tc, j)
+            qx, qy, qz, d2 = _tri64(X, Y, h, rr, fs, L, tc, j)
             new_low = min(low, d2)
             keep = math.exp((new_low - low) * inv_s2) if wsum > 0.0 else 0.0
             w = math.exp((new_low - d2) * inv_s2)
@@ -348,7 +382,7 @@ def _soft_block(px, out, fs, L, tc, g, inv_s2):
 
 
 @njit(parallel=True, **JIT)
-def _nearest_kernel(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, n_blocks, n_chunk):
+def _nearest_kernel(px, out, fs, L, tc0, g0, tc1, g1, n_groups, n_blocks, n_chunk):
     n_px = px.shape[0] // 3
     for c in prange(n_chunk):
         S = np.empty((2, 5 * BLOCK), dtype=np.float32)
@@ -356,17 +390,17 @@ def _nearest_kernel(px, out, fs, L, tc0, g0, tc1, g1, n_groups, tie, n_blocks, n
             lo = blk * BLOCK
             hi = min(n_px, lo + BLOCK)
             _nearest_block(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc0, g0, tc1, g1,
-                           n_groups, tie, S)
+                           n_groups, S)
 
 
 @njit(parallel=True, **JIT)
-def _nearest_kernel_any(px, out, fs, L, tc, g, tie, n_blocks, n_chunk):
+def _nearest_kernel_any(px, out, fs, L, tc, g, n_blocks, n_chunk):
     n_px = px.shape[0] // 3
     for c in prange(n_chunk):
         for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
             lo = blk * BLOCK
             hi = min(n_px, lo + BLOCK)
-            _nearest_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g, tie)
+            _nearest_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g)
 
 
 @njit(parallel=True, **JIT)
@@ -388,8 +422,9 @@ def _closest_kernel(px, fs, L, tc, P, d):
     k = d.shape[0]
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz = _coords64(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+        rr = X * X + Y * Y
         for j in range(k):
-            qx, qy, qz, d2 = _tri64(X, Y, h, fs, L, tc, j)
+            qx, qy, qz, d2 = _tri64(X, Y, h, rr, fs, L, tc, j)
             P[j, n, 0] = fs[0] + qx
             P[j, n, 1] = fs[1] + qy
             P[j, n, 2] = fs[2] + qz
@@ -397,23 +432,23 @@ def _closest_kernel(px, fs, L, tc, P, d):
 
 
 @njit(**JIT)
-def _index_block(px, idx, fs, L, tc, g, tie):
+def _index_block(px, idx, fs, L, tc, g):
     """Nearest triangle of every pixel of a block (``g[j] = j``; any ``k``, arrays)."""
     for n in range(px.shape[0] // 3):
-        X, Y, h, dx, dy, dz, tol, st = _nearest_start(px, n, fs, tie)
+        X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
         for j in range(len(g)):
-            st = _nearer(st, X, Y, h, fs, L, tc, g, j, tol)
+            st = _nearer(st, X, Y, h, fs, L, tc, g, j, rr)
         idx[n] = np.int32(st[4])
 
 
 @njit(parallel=True, **JIT)
-def _index_kernel(px, idx, fs, L, tc, g, tie, n_blocks, n_chunk):
+def _index_kernel(px, idx, fs, L, tc, g, n_blocks, n_chunk):
     n_px = px.shape[0] // 3
     for c in prange(n_chunk):
         for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
             lo = blk * BLOCK
             hi = min(n_px, lo + BLOCK)
-            _index_block(px[3 * lo:3 * hi], idx[lo:hi], fs, L, tc, g, tie)
+            _index_block(px[3 * lo:3 * hi], idx[lo:hi], fs, L, tc, g)
 
 
 #: Triangles the SIMD nearest kernel handles, in groups of four (padded); more use a scalar loop.
@@ -474,8 +509,8 @@ def closest_on_triangles(points, structure):
 def nearest_index(points, structure) -> np.ndarray:
     """Index of the nearest triangle of every colour, as the ``nearest`` filter decides it.
 
-    ``argmin_i d_i(c)``; squared distances within ``TIE_TOL |c - b|^2`` of the smallest are ties
-    and go to the lowest index.
+    ``argmin_i d_i(c)``; exact ties (closest points on the shared axis, whose squared distances
+    are computed canonically, see the module docstring) go to the lowest index.
 
     Parameters
     ----------
@@ -501,7 +536,7 @@ def nearest_index(points, structure) -> np.ndarray:
         fr = structure.frame
         _index_kernel(px.reshape(-1), idx, frame_consts(fr), F32(fr.L),
                       _triangle_consts(structure), np.arange(structure.k, dtype=np.float64),
-                      F32(TIE_TOL), *n_chunks(px.shape[0]))
+                      *n_chunks(px.shape[0]))
     return idx.reshape(shape[:-1])
 
 
@@ -517,15 +552,29 @@ def nearest_index_reference(points, structure) -> np.ndarray:
     """
     arr = np.asarray(points, dtype=np.float64)
     c = arr.reshape(-1, 3)
-    d = np.stack([triangle_distance(c, structure.black, structure.white, t)[0]
-                  for t in structure.vertices])
-    return _ref_index(c, d, structure.black).reshape(arr.shape[:-1])
+    d, P = zip(*(triangle_distance(c, structure.black, structure.white, t)
+                 for t in structure.vertices))
+    return _ref_index(c, np.stack(P), np.stack(d), structure).reshape(arr.shape[:-1])
 
 
-def _ref_index(c, d, b):
-    d2 = d ** 2
-    tol = TIE_TOL * np.einsum("nc,nc->n", c - b, c - b)
-    return np.argmax(d2 <= d2.min(axis=0) + tol, axis=0)   # ties to the lowest index
+def _ref_index(c, P, d, structure):
+    """``argmin_i d_i``, exact ties to the lowest index, with canonical on-axis distances.
+
+    Where the closest point ``P_i`` lies on the axis (within ``_REF_AXIS_EPS L``), ``d_i^2`` is
+    recomputed as ``r^2 + (h - clamp(h, lo_i, hi_i))^2`` (``[lo_i, hi_i]`` the triangle's extent
+    along the axis), a value that does not depend on how triangle ``i`` was computed, so colours
+    behind several triangles tie exactly; ``np.argmin`` takes the first of equal minima.
+    """
+    fr = structure.frame
+    _, r, h = fr.to_cylindrical(c)
+    _, r_p, _ = fr.to_cylindrical(P)                          # (k, N)
+    _, r_t, h_t = fr.to_cylindrical(np.asarray(structure.vertices, dtype=np.float64))
+    flat = r_t <= AXIS_EPS * fr.L
+    lo = np.where(flat, np.minimum(0.0, h_t), 0.0)[:, None]
+    hi = np.where(flat, np.maximum(fr.L, h_t), fr.L)[:, None]
+    canonical = r * r + (h - np.clip(h, lo, hi)) ** 2
+    d2 = np.where(r_p <= _REF_AXIS_EPS * fr.L, canonical, d ** 2)
+    return np.argmin(d2, axis=0)                              # ties to the lowest index
 
 
 # --------------------------------------------------------------------------------------------
@@ -538,7 +587,7 @@ def _nearest(px, structure, f, sigma):
         fr = structure.frame
         kernel, args = _nearest_args(structure, 1.0 - f)
         kernel(px.reshape(-1), out.reshape(-1), const_tuple(frame_consts(fr)), F32(fr.L), *args,
-               F32(TIE_TOL), *n_chunks(px.shape[0]))
+               *n_chunks(px.shape[0]))
     return out
 
 
@@ -601,13 +650,13 @@ def structural_filter(rgb, structure, factor=1.0, mode="nearest", sigma=0.05) ->
 # Reference implementation (float64 numpy + the exact 3-D distance)
 # --------------------------------------------------------------------------------------------
 
-def _ref_nearest(c, P, d, f, sigma, b):
-    i = _ref_index(c, d, b)
+def _ref_nearest(c, P, d, f, sigma, structure):
+    i = _ref_index(c, P, d, structure)
     Pi = np.take_along_axis(P, i[None, :, None], axis=0)[0]
     return c + (1.0 - f[i])[:, None] * (Pi - c)
 
 
-def _ref_soft(c, P, d, f, sigma, b):
+def _ref_soft(c, P, d, f, sigma, structure):
     d2 = d ** 2
     w = np.exp(-(d2 - d2.min(axis=0)) / sigma ** 2)
     w /= w.sum(axis=0)
@@ -635,5 +684,5 @@ def structural_filter_reference(rgb, structure, factor=1.0, mode="nearest",
     c = arr.reshape(-1, 3)
     d, P = zip(*(triangle_distance(c, structure.black, structure.white, t)
                  for t in structure.vertices))
-    out = _REFERENCE_MODES[mode](c, np.stack(P), np.stack(d), f, s, structure.black)
+    out = _REFERENCE_MODES[mode](c, np.stack(P), np.stack(d), f, s, structure)
     return out.reshape(arr.shape)

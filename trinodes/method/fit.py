@@ -20,15 +20,22 @@ Pipeline
    cells): each cell sits at the weighted mean colour of its pixels
    and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
    share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
-   sensitive. One numba pass (plus the range sample) builds it.
+   sensitive. Two numba passes (plus the range sample) build it: the cell of every pixel, then
+   the sums of every cell in pixel order, the cells split between threads by pixel count; so the
+   histogram is bitwise the same whatever the thread count (as is the whole fit: the assignment
+   sums use a chunking fixed by the number of points, see
+   :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
    ``theta_i <- theta(m_i)`` keeping ``r_i, h_i``, until the largest move is below
    ``tolerance_deg`` or ``max_iterations`` updates were made. Empty triangles keep their vertex.
    Because ``r_i, h_i`` stay fixed, the nearest-triangle boundaries are not planes through the axis
-   and the plain update can cycle; see :func:`_iterate` for the safeguard (damping after 10
-   undamped updates if the largest move stops shrinking, same fixed points; giving up early, not
-   converged, once fully damped updates stop improving).
+   and the plain update can cycle; see :func:`_iterate` for the safeguard. The plain METHOD.md
+   update runs unchanged until it converges, or until it is *seen* to cycle (an assignment of
+   the colours to triangles repeats, so the plain iteration would repeat forever), or, failing
+   both, for 50 updates; only then are the updates damped (halved while the largest move stops
+   shrinking; same fixed points). A fit the plain iteration converges is therefore never
+   changed by the safeguard, and a fit never stops before ``max_iterations`` unless converged.
 
 Automatic initialisation
 ------------------------
@@ -48,6 +55,7 @@ and all merges of a user initialisation, are reported in ``meta["fit"]["merged"]
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numba
@@ -74,10 +82,9 @@ _HUE_SIGMA_DEG = 2.0
 _PEAK_PROMINENCE = 0.01  # relative to the most prominent peak; smaller ones are noise
 _AUTO_K_PROMINENCE = 0.10
 _MIN_INIT_RADIUS = 0.05  # relative to L
-_EXACT_ITERATIONS = 10  # undamped updates before the anti-cycling safeguard may act
+_EXACT_ITERATIONS = 50  # undamped updates before damping may act without a detected cycle
 _STALL = 2
 _MIN_STEP = 1.0 / 32
-_GIVE_UP = 10
 _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32 rounding)
 _RANGE_SAMPLES = 1 << 21  # pixels sampled for the histogram's radius and height range
 _AUTO_K_MAX = 8
@@ -89,7 +96,7 @@ _EXTENT_TOL = 1e-4  # relative to L
 DEFAULT_BINS = 64
 
 _MAX_CELLS = 1 << 24
-_HISTOGRAM_BYTES = 1 << 29  # all per-thread histograms together
+_HISTOGRAM_BYTES = 1 << 29  # all per-thread cell counts together
 
 _JIT = dict(cache=True, fastmath=False)
 
@@ -176,33 +183,60 @@ def _range_kernel(px, mask, has_mask, fp, inv_rmin, nchunks, stride):
     return out
 
 
+@njit(inline="always", **_JIT)
+def _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid):
+    """``(cell, w)`` of pixel ``n`` in the grid (see :func:`_cell_kernel`); -1 if ``w <= 0``."""
+    x, y, r, h = _cylinder(px, n, fp)
+    w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
+    if w <= 0.0:
+        return -1, w
+    n_hue, n_r, n_h = int(grid[0]), int(grid[1]), int(grid[2])
+    i = min(int(_fast_angle(x, y) * (n_hue / (2.0 * np.pi))), n_hue - 1)
+    j = min(int(np.sqrt(r) * grid[3]), n_r - 1)
+    l = min(max(int((_signed_sqrt(h) - grid[4]) * grid[5]), 0), n_h - 1)
+    return (i * n_r + j) * n_h + l, w
+
+
 @njit(parallel=True, **_JIT)
-def _histogram_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks):
-    """Per-chunk ``sum w c`` and ``sum w`` of every cell of a hue x radius x height grid.
+def _cell_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks, cid):
+    """Cell of every pixel into ``cid`` (-1: weighs nothing) and per-chunk pixel counts per cell.
 
     ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
-    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
+    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis). Counts are
+    integers, so their total does not depend on the chunking.
     """
     n_px = px.shape[0]
-    n_hue, n_r, n_h = int(grid[0]), int(grid[1]), int(grid[2])
-    r_scale, h_lo, h_scale = grid[3], grid[4], grid[5]
-    hue_scale = n_hue / (2.0 * np.pi)
-    acc = np.zeros((nchunks, n_hue * n_r * n_h, 4))
+    counts = np.zeros((nchunks, int(grid[0]) * int(grid[1]) * int(grid[2])), dtype=np.int32)
     step = (n_px + nchunks - 1) // nchunks
     for c in prange(nchunks):
         for n in range(c * step, min(n_px, (c + 1) * step)):
-            x, y, r, h = _cylinder(px, n, fp)
-            w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
-            if w <= 0.0:
-                continue
-            i = min(int(_fast_angle(x, y) * hue_scale), n_hue - 1)
-            j = min(int(np.sqrt(r) * r_scale), n_r - 1)
-            l = min(max(int((_signed_sqrt(h) - h_lo) * h_scale), 0), n_h - 1)
-            cell = (i * n_r + j) * n_h + l
-            acc[c, cell, 0] += w * float(px[n, 0])
-            acc[c, cell, 1] += w * float(px[n, 1])
-            acc[c, cell, 2] += w * float(px[n, 2])
-            acc[c, cell, 3] += w
+            cell, _ = _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid)
+            cid[n] = cell
+            if cell >= 0:
+                counts[c, cell] += 1
+    return counts
+
+
+@njit(parallel=True, **_JIT)
+def _sum_kernel(px, mask, has_mask, fp, inv_rmin, cid, bounds, n_cells):
+    """``sum w c`` and ``sum w`` of every cell, in pixel order: the same for any ``bounds``.
+
+    Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so the parts hold about as many
+    pixels) and scans every pixel in order, adding those of its cells; so each cell's sum is the
+    same sequence of floating-point additions as a serial pass, whatever the thread count.
+    """
+    acc = np.zeros((n_cells, 4))
+    for p in prange(bounds.shape[0] - 1):
+        lo, hi = bounds[p], bounds[p + 1]
+        for n in range(px.shape[0]):
+            cell = cid[n]
+            if cell >= lo and cell < hi:
+                _, _, r, h = _cylinder(px, n, fp)
+                w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
+                acc[cell, 0] += w * float(px[n, 0])
+                acc[cell, 1] += w * float(px[n, 1])
+                acc[cell, 2] += w * float(px[n, 2])
+                acc[cell, 3] += w
     return acc
 
 
@@ -288,8 +322,10 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     """Weighted mean colour and total weight of every occupied cell of a cylindrical grid."""
     args = _kernel_args(px, mask, frame, min_chroma)
     shape = _bin_shape(bins)
-    per_chunk = int(np.prod(shape)) * 32
-    nchunks = max(1, min(numba.get_num_threads(), px.shape[0], _HISTOGRAM_BYTES // per_chunk))
+    n_cells = int(np.prod(shape))
+    # the thread count only splits the work: no sum depends on it (see _sum_kernel)
+    threads = max(1, min(numba.get_num_threads(), px.shape[0]))
+    nchunks = max(1, min(threads, _HISTOGRAM_BYTES // (4 * n_cells)))
     # the grid spans a sample of the pixels; the few outside fall in the edge cells
     stride = max(1, px.shape[0] // _RANGE_SAMPLES)
     rng = _range_kernel(*args, nchunks, stride)
@@ -302,8 +338,12 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
     h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
     grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
-    acc = _histogram_kernel(*args, grid, nchunks)
-    acc = acc[0] if nchunks == 1 else acc.sum(axis=0)
+    cid = np.empty(px.shape[0], dtype=np.int32)
+    counts = _cell_kernel(*args, grid, nchunks, cid)
+    cum = np.cumsum(counts.sum(axis=0, dtype=np.int64))
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, threads) / threads, side="right")
+    bounds = np.concatenate([[0], cuts, [n_cells]]).astype(np.int64)
+    acc = _sum_kernel(*args, cid, bounds, n_cells)
     occupied = np.flatnonzero(acc[:, 3] > 0)
     cells = acc[occupied]
     means = np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32)
@@ -498,8 +538,11 @@ def _assign(cloud, frame, state):
 
 
 def _moves(cloud, frame, state):
-    """The METHOD.md update of every vertex: ``wrap(theta(m_i) - theta_i)`` (0 if undefined)."""
-    _, wsum_c, wsum, _ = _assign(cloud, frame, state)
+    """The METHOD.md update of every vertex: ``wrap(theta(m_i) - theta_i)`` (0 if undefined).
+
+    Also leaves the assignment it used in ``state.labels``.
+    """
+    state.labels, wsum_c, wsum, _ = _assign(cloud, frame, state)
     moves = np.zeros_like(state.theta)
     has = np.flatnonzero(wsum > 0)
     theta_m, r_m, _ = frame.to_cylindrical(wsum_c[has] / wsum[has, None])
@@ -508,36 +551,49 @@ def _moves(cloud, frame, state):
     return moves
 
 
+def _labels_key(labels):
+    """A digest of an assignment (to recognise one seen before)."""
+    return hashlib.blake2b(np.ascontiguousarray(labels).tobytes(), digest_size=16).digest()
+
+
 def _iterate(cloud, frame, state, tolerance, max_iterations):
     """Turn the vertices to their triangles' weighted means until they stop moving.
 
-    The update is METHOD.md's ``theta_i <- theta(m_i)``. Safeguard: the iteration can cycle
-    (the fixed ``r_i, h_i`` make the assignment boundaries non-radial, and the means jump as
-    colours change triangle), so after ``_EXACT_ITERATIONS`` updates, each time the largest move
-    fails to reach a new minimum for ``_STALL`` updates running, later updates are halved (down to
-    ``_MIN_STEP``); damping keeps the fixed points. Converged means the undamped move is below
-    ``tolerance``. If that never happens, the fit stops at ``max_iterations``, or earlier once fully
-    damped updates went ``_GIVE_UP`` updates without a new smallest move, and the vertices end
-    where that move was smallest.
+    The update is METHOD.md's ``theta_i <- theta(m_i)``, run as it is until it converges (the
+    largest move is below ``tolerance``) or ``max_iterations`` updates were made. Safeguard
+    against cycles (the fixed ``r_i, h_i`` make the assignment boundaries non-radial, and the
+    means jump as colours change triangle): the new angles depend only on the assignment, so
+    when an assignment repeats one seen before, the plain iteration is in a cycle it will never
+    leave. From then on (or, without a detected cycle, after ``_EXACT_ITERATIONS`` updates) the
+    updates are damped: halved at once on a detected cycle, and halved again (down to
+    ``_MIN_STEP``) each time the largest move fails to reach a new minimum for ``_STALL``
+    updates running. Damping keeps the fixed points; converged still means the undamped move is
+    below ``tolerance``. A fit that does not converge runs all ``max_iterations`` updates and
+    ends at the vertices where the move was smallest.
     """
     state.converged = False
-    step, stall, since_best, best, best_theta = 1.0, 0, 0, np.inf, state.theta
+    step, stall, best, best_theta = 1.0, 0, np.inf, state.theta
+    damped, seen = False, set()
     for done in range(max_iterations):
         moves = _moves(cloud, frame, state)
         move = float(np.max(np.abs(moves), initial=0.0))
         if move < best:
-            best, best_theta, stall, since_best = move, state.theta, 0, 0
+            best, best_theta, stall = move, state.theta, 0
         else:
             stall += 1
-            since_best += 1
         if move < tolerance:
             state.theta = state.theta + moves
             state.iterations += 1
             state.converged = True
             break
-        if step == _MIN_STEP and since_best >= _GIVE_UP:
-            break
-        if done >= _EXACT_ITERATIONS and stall >= _STALL:
+        if not damped:
+            key = _labels_key(state.labels)
+            if key in seen:                  # a genuine cycle of the plain iteration
+                damped, step, stall = True, 0.5, 0
+            elif done + 1 >= _EXACT_ITERATIONS:
+                damped = True
+            seen.add(key)
+        elif stall >= _STALL:
             step, stall = max(step / 2, _MIN_STEP), 0
         state.theta = state.theta + step * moves
         state.iterations += 1

@@ -13,10 +13,21 @@ Modes (registry :data:`LAYER_MODES`):
 - ``"soft"``: with the bracketing of recoloring, ``layer_i0 = 1 - alpha``, ``layer_i1 = alpha``
   and 0 for the other triangles (``layer_0 = 1`` when ``k = 1``), so the layers of a colour sum
   to 1. Continuous; needs a structure valid as a recolor source.
-- ``"nearest"``: the hard assignment ``argmin_i d_i`` as 0/1 (ties as in the ``nearest`` filter).
+- ``"nearest"``: the hard assignment ``argmin_i d_i`` as 0/1 (ties as in the ``nearest`` filter:
+  exact ties, colours whose closest points lie on the shared axis, go to the lowest index).
 
 ``chroma_ramp`` multiplies by ``min(1, r / r_min)``, ``r_min = min_chroma * L``, for masks that
 spare greys (then the layers no longer sum to 1). NaN colours give NaN in ``soft`` mode.
+
+Accuracy: the ``soft`` kernel computes the hue in float32 (``fast_atan2``) and the membership as
+``E + F theta`` per sector, ``F = (sel_i1 - sel_i0) / delta``; like recoloring's sector
+amplification ``|Q| = |1 + drho / delta|`` (see :mod:`trinodes.method.recolor`), the slope
+``1 / delta`` amplifies the float32 error of ``theta``. For colours at least ``0.02 L`` from the
+axis the error against :func:`structure_layers_reference` is about ``1.6e-6 / delta`` (``delta``
+in radians): within 1e-5 for sectors of 10 degrees or more (slope up to about 6 per radian;
+tested at 15 degrees), about 1e-4 for a 1 degree sector. Closer to the axis the hue itself is
+less defined in float32 (error about ``1e-7 |c - b| / r`` radians). ``nearest`` mode is exact
+(0/1, ties as in the ``nearest`` filter: exact ties to the lowest index).
 """
 
 from __future__ import annotations

@@ -24,10 +24,28 @@ Two implementations, which agree to 1e-5 (tested):
 
 Decisions where METHOD.md is open
 ---------------------------------
-- ``turns_deg`` rule: when ``theta_j + turns_j`` agrees with the target vertex's angle to within
+- ``turns_deg`` rule (the project's reading of METHOD.md step 4): the turns are taken *relative
+  to the source*, ``dturns_j = turns'_j - turns_j`` (a source without ``turns_deg`` counts as all
+  zeros). When ``theta_j + dturns_j`` agrees with the target vertex's angle to within
   :data:`TURNS_TOL` radians (modulo 2 pi), ``rho_j`` is the wrapped angle change moved onto the
-  branch that ``turns_j`` names (so it equals ``turns_j`` up to that tolerance, and the target
-  vertex is hit exactly).
+  branch that ``dturns_j`` names (so it equals ``dturns_j`` up to that tolerance, and the target
+  vertex is hit exactly); otherwise, or when the target has no ``turns_deg``, ``rho_j`` is the
+  wrapped change. METHOD.md compares ``theta_j + turns'_j`` with the target angle; the two
+  readings coincide for a source without turns (every structure that is not itself an edit), and
+  only the relative one keeps "``S' = S`` is the identity" true for *every* ``S``: a structure
+  whose turns are whole turns (``rotate_deg: 360``, or an edited structure file reused as a
+  source) would otherwise rotate a vertex by 360 degrees against itself. It also makes chained
+  edits compose: ``edit(S1, rotate 10)`` against ``S1`` rotates by 10 degrees whatever ``S1``'s
+  turns.
+- Accuracy of the fast kernel: inside a sector ``theta' = P + Q theta`` in float32 with the
+  sector amplification ``Q = 1 + (rho_i1 - rho_i0) / delta``, so the float32 error of ``theta``
+  (its ``atan2`` and the cancellation in ``P + Q theta``, worst near ``theta = +-pi``) is
+  amplified by ``|Q|``: the output error is about ``2e-7 |Q| r``. The 1e-5 agreement with
+  :func:`recolor_reference` therefore holds for ``|Q|`` up to about 50 (e.g. a 1 degree sector
+  whose two vertices are rotated 49 degrees apart; tested), which covers ordinary edits
+  (``|Q|`` stays near 1 unless a vertex is turned by many times the width of its sectors);
+  beyond that the error grows in proportion to ``|Q|`` (about 1e-5 at ``|Q| = 100``, 5e-5 at
+  500 for ``r = 0.5``).
 - A target vertex counts as on the axis when its radius is at most ``AXIS_EPS * L'``.
 - Non-finite input pixels give non-finite (NaN) output; nothing is raised.
 - Different ``working_space`` names are not checked here (the node layer resolves spaces).
@@ -224,8 +242,10 @@ def vertex_rotations(source, target) -> np.ndarray:
     """Rotation ``rho_j`` (radians) of every vertex from ``source`` to ``target`` (step 4).
 
     ``rho_j = wrap(theta'(t'_j) - theta_j)`` in ``(-pi, pi]``, 0 for a target vertex on the axis,
-    and the branch named by ``target.turns_deg`` when ``theta_j + turns_j`` matches the target
-    angle (within :data:`TURNS_TOL`), so that 190 degrees differs from -170 degrees.
+    and the branch named by the turns of ``target`` relative to ``source``,
+    ``dturns_j = target.turns_deg[j] - source.turns_deg[j]`` (source turns 0 when absent), when
+    ``theta_j + dturns_j`` matches the target angle (within :data:`TURNS_TOL`), so that 190
+    degrees differs from -170 degrees and ``vertex_rotations(s, s)`` is 0 for every ``s``.
 
     Examples
     --------
@@ -246,6 +266,9 @@ def vertex_rotations(source, target) -> np.ndarray:
     turns = getattr(target, "turns_deg", None)
     if turns is not None:
         turns = np.radians(np.asarray(turns, dtype=np.float64).reshape(-1))
+        src_turns = getattr(source, "turns_deg", None)
+        if src_turns is not None:                    # relative to the source's own turns
+            turns = turns - np.radians(np.asarray(src_turns, dtype=np.float64).reshape(-1))
         agrees = np.abs(_wrap(th + turns - th_t)) <= TURNS_TOL
         branch = rho + TWO_PI * np.round((turns - rho) / TWO_PI)
         rho = np.where(agrees, branch, rho)

@@ -3,7 +3,9 @@ Image input and output nodes
 ============================
 
 ``read`` brings a file into the graph's working space; ``write`` converts to the file's colour space
-and writes it atomically, with the rendering graph in its metadata.
+and writes it atomically, with the rendering graph in its metadata. Either path may be a frame
+pattern (``plate.####.exr``, ``plate.%04d.exr``; :mod:`trinodes.sequence.patterns`), expanded with
+the render's frame.
 
 Public API (ops): ``read``, ``write``.
 """
@@ -15,7 +17,14 @@ import os
 
 from ..engine import IMAGE, REQUIRED, Choice, ColorSpace, FilePath, Input, Node, Output, String, register
 
-__all__ = ["Read", "Write"]
+__all__ = ["Read", "Write", "file_identity", "frame_file"]
+
+
+def frame_file(p, ctx) -> str:
+    """The node's ``path`` resolved against the graph folder, its frame pattern expanded."""
+    from ..sequence.patterns import frame_path
+
+    return frame_path(ctx.path(p.path), ctx.frame)
 
 
 def file_identity(path: str) -> str:
@@ -46,7 +55,12 @@ class Read(Node):
     )
 
     def key_extra(self, p, ctx):
-        return file_identity(ctx.path(p.path))
+        from ..errors import ImageIOError
+
+        try:
+            return file_identity(frame_file(p, ctx))
+        except ImageIOError:  # a pattern without a frame: compute reports it, with the node
+            return f"{p.path}|no frame"
 
     @staticmethod
     def _part(p):
@@ -55,13 +69,14 @@ class Read(Node):
     def compute(self, inputs, p, ctx):
         from ..color.io import read_image
 
-        return {"image": read_image(ctx.path(p.path), ctx.color, colorspace=p.colorspace,
+        return {"image": read_image(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
                                     part=self._part(p))}
 
     def stream_reader(self, p, ctx):
         from ..color.io import StripReader
 
-        return StripReader(ctx.path(p.path), ctx.color, colorspace=p.colorspace, part=self._part(p))
+        return StripReader(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
+                           part=self._part(p))
 
 
 @register
@@ -107,7 +122,7 @@ class Write(Node):
         x, y = first_strip.data_window[:2]
         merged = dict(first_strip.metadata)
         merged.update(self._metadata(ctx))
-        writer = StripWriter(ctx.path(p.path), ctx.color, width, height, first_strip.channels,
+        writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, first_strip.channels,
                              p.colorspace, None if p.bit_depth == "auto" else p.bit_depth,
                              p.compression or None, merged, (x, y, width, height),
                              first_strip.display_window, first_strip.colorspace)

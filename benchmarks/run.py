@@ -1,0 +1,599 @@
+"""
+trinodes speed and scale benchmark
+==================================
+
+Runs every target of the "Speed and scale" issue side by side in one process, on one machine, and
+prints for each the measured time, the reference it is measured against, the ratio, the limit and
+PASS/FAIL; then the ``preview`` accuracy table and the ``trinodes bake`` round trip through
+``oiiotool --ociofiletransform``.
+
+Usage::
+
+    .venv/bin/python benchmarks/run.py [--repeat 5] [--skip-scale] [--skip-accuracy]
+                                       [--only 1,2,3] [--json results.json]
+
+Timings are the best (minimum) of ``--repeat`` runs after a warm-up (numba kernels compiled and
+cached, processors built); every ratio is taken between timings of the same run. Frames are test
+photographs (sRGB-decoded to linear, tiled), float32 RGB in memory.
+
+Targets (reference R: PyOpenColorIO's CPU processor applying one 33^3 tetrahedral Lut3DTransform
+in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 2160, 3))``):
+
+1. recolor (k=3, one vertex moved) -> structural_filter(0.5) -> gamut_reproject, exact: <= 4.0 R.
+   Measured twice: the method kernels called directly, and a graph render (engine overhead).
+2. the same graph at ``quality="preview"`` (bake included): <= 0.7 R.
+3. colorspace -> exposure -> cdl -> saturation fused, both cores: <= 0.35 x the four OCIO
+   processors applied one after another on one thread.
+4. fit_structure (k=3, auto init, binned) on 6000x4000: <= 1.0 s, vertex hues within 0.5 deg of
+   the unbinned (every-pixel) fit.
+5. ``trinodes render`` of an 8192^2 half EXR through point operators and structure nodes (fit,
+   edit, recolor, filter, gamut, exposure): peak RSS of the process <= 0.6 x the frame's float32
+   RGB size (768 MiB).
+6. linear cost: targets 1 and 4 at 1, 4 and 16 Mpx; per-Mpx cost at 16 Mpx <= 1.25 x at 1 Mpx.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, ROOT)
+
+UHD = (3840, 2160)
+PHOTO = os.path.join(ROOT, "tests", "data", "astronaut.png")
+PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
+          "starry_night.jpg")
+FRAMES = {}  # key -> frame, for the bench_frame node
+
+__all__ = ["main"]
+
+
+# -- frames and timing -----------------------------------------------------------------------------
+
+def photo_linear(path) -> np.ndarray:
+    """A photograph, sRGB-decoded to linear float32 ``(H, W, 3)``."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        raise SystemExit(f"cannot read {path}")
+    try:
+        pixels = inp.read_image(0, 0, 0, 3, "uint8")
+    finally:
+        inp.close()
+    x = pixels[..., :3] / 255.0
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def tiled(photo, width, height) -> np.ndarray:
+    """``photo`` tiled to ``width x height``, C-contiguous."""
+    reps = (-(-height // photo.shape[0]), -(-width // photo.shape[1]), 1)
+    return np.ascontiguousarray(np.tile(photo, reps)[:height, :width])
+
+
+def best_of(fn, repeat) -> float:
+    """Minimum wall time of ``repeat`` calls of ``fn``."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def lut_reference():
+    """``(processor, apply)``: the 33^3 tetrahedral Lut3D reference on one thread, in place."""
+    import PyOpenColorIO as ocio
+
+    n = 33
+    g = np.linspace(0.0, 1.0, n, dtype=np.float32)
+    r, gg, b = np.meshgrid(g, g, g, indexing="ij")           # OCIO order: blue fastest
+    lut = np.stack([r ** 0.9, 0.05 + 0.9 * gg, b ** 1.1], axis=-1).astype(np.float32)
+    t = ocio.Lut3DTransform()
+    t.setGridSize(n)
+    t.setData(np.ascontiguousarray(lut.reshape(-1)))
+    t.setInterpolation(ocio.INTERP_TETRAHEDRAL)
+    proc = ocio.Config.CreateRaw().getProcessor(t).getDefaultCPUProcessor()
+
+    def apply(buf):
+        proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))
+    return proc, apply
+
+
+def race(candidates: dict, rounds: int) -> dict:
+    """Minimum wall time of each callable over ``rounds`` rounds, each round calling every one
+    once (interleaved, so that a noisy moment does not fall on one candidate only)."""
+    for fn in candidates.values():
+        fn()                                                  # warm-up
+    best = {name: np.inf for name in candidates}
+    for _ in range(rounds):
+        for name, fn in candidates.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
+
+
+def with_threads(n, fn):
+    """``fn`` run with a thread budget of ``n``."""
+    from trinodes.threads import set_threads
+
+    def run():
+        set_threads(n)
+        return fn()
+    return run
+
+
+def reference_fn(frame):
+    """The reference apply, in place on a private copy of ``frame``, one thread."""
+    _, apply = lut_reference()
+    buf = frame.copy()
+    return lambda: apply(buf)
+
+
+# -- graphs ----------------------------------------------------------------------------------------
+
+def register_frame_node():
+    from trinodes.color.image import Image
+    from trinodes.engine import Node, Output, String, register
+    from trinodes.engine import registry
+
+    if "bench_frame" in registry.ops():
+        return
+
+    @register
+    class BenchFrame(Node):
+        """A frame held in memory by the benchmark (no copy)."""
+
+        op = "bench_frame"
+        outputs = (Output("image"),)
+        params = (String("key", ""),)
+
+        def compute(self, inputs, p, ctx):
+            return {"image": Image(FRAMES[p.key], ctx.color.working_space)}
+
+
+def move_one_vertex(source):
+    """The edit of the benchmarks: the vertex with the widest hue gap after it turns into that
+    gap by 0.4 of it, at most 30 deg (one vertex moved, no fold)."""
+    from trinodes.method.edit import edit_structure
+
+    angles = np.degrees(source.angles())
+    order = np.argsort(angles)
+    gaps = (np.roll(angles[order], -1) - angles[order]) % 360.0
+    i = int(order[np.argmax(gaps)])
+    turn = float(min(30.0, 0.4 * gaps.max()))
+    return edit_structure(source, [{"triangle": i, "rotate_deg": turn}])
+
+
+def structures(frame, folder):
+    """Fit k=3 to ``frame``, move one vertex; save both; returns them and their paths."""
+    from trinodes.method.fit import fit_structure
+
+    source = fit_structure(frame, k=3, working_space="ACEScg")
+    target = move_one_vertex(source)
+    paths = os.path.join(folder, "source.json"), os.path.join(folder, "target.json")
+    source.save(paths[0])
+    target.save(paths[1])
+    return source, target, paths
+
+
+def method_graph(key, paths):
+    """bench frame -> recolor -> structural_filter(0.5) -> gamut_reproject, structures from files."""
+    from trinodes.engine.graph import Graph
+
+    g = Graph()
+    g.add("src", "bench_frame", key=key)
+    g.add("s", "read_structure", path=paths[0])
+    g.add("t", "read_structure", path=paths[1])
+    g.add("rec", "recolor", inputs={"image": "src", "source": "s", "target": "t"})
+    g.add("filt", "structural_filter", inputs={"image": "rec", "structure": "t"}, factor=0.5)
+    g.add("gam", "gamut_reproject", inputs={"image": "filt"})
+    return g
+
+
+def render_once(graph, target, **options):
+    """Render ``target`` with a fresh cache (every node computes); returns its image."""
+    from trinodes.engine.cache import MemoryCache
+    from trinodes.engine.execute import Executor
+
+    color = graph.check()
+    return Executor(graph, color, cache=MemoryCache(), **options).run([target]) \
+        .outputs[target]["image"]
+
+
+def kernel_chain(frame, source, target):
+    from trinodes.method.filter import structural_filter
+    from trinodes.method.gamut import gamut_reproject
+    from trinodes.method.recolor import recolor
+
+    out = structural_filter(recolor(frame, source, target), target, 0.5)
+    return gamut_reproject(out, target.black, target.white)
+
+
+# -- targets ---------------------------------------------------------------------------------------
+
+def row(target, what, measured, reference, ref_name, limit, unit="s", note=""):
+    ratio = measured / reference if reference else measured
+    return {"target": target, "what": what, "measured": measured, "reference": reference,
+            "reference_name": ref_name, "ratio": ratio, "limit": limit,
+            "passed": bool(ratio <= limit), "unit": unit, "note": note}
+
+
+def target_1_2(ctx):
+    frame = FRAMES["uhd"]
+    source, target, paths = ctx.structures
+    g = method_graph("uhd", paths)
+    n = ctx.threads
+    times = race({
+        "reference": reference_fn(frame),
+        "kernels": with_threads(n, lambda: kernel_chain(frame, source, target)),
+        "engine": with_threads(n, lambda: render_once(g, "gam")),
+        "preview": with_threads(n, lambda: render_once(g, "gam", quality="preview")),
+        "apply": with_threads(n, _preview_apply_fn(g, frame)),
+    }, ctx.repeat)
+    ref = ctx.reference = times["reference"]
+    name = "OCIO Lut3D 33^3 tetrahedral, 1 thread"
+    return [row(1, "exact chain, method kernels", times["kernels"], ref, name, 4.0),
+            row(1, "exact chain, graph render", times["engine"], ref, name, 4.0),
+            row(2, "preview chain, graph render (bake included)", times["preview"], ref, name,
+                0.7),
+            row(2, "preview chain, baked processor apply only", times["apply"], ref, name, 0.7)]
+
+
+def _preview_apply_fn(g, frame):
+    """The engine's apply of the baked chain to the frame (bake done once, beforehand)."""
+    from trinodes.color.image import Image
+    from trinodes.engine.execute import Executor
+    from trinodes.engine.fuse import fused_apply
+
+    ex = Executor(g, g.check(), quality="preview")
+    ex.values = ex.run(["s", "t"]).outputs
+    image = Image(frame, "ACEScg")
+    return lambda: fused_apply(ex, ["rec", "filt", "gam"], image)
+
+
+def ocio_chain_graph(key):
+    from trinodes.engine.graph import Graph
+
+    g = Graph()
+    g.add("src", "bench_frame", key=key)
+    g.add("cct", "colorspace", inputs={"image": "src"}, to="ACEScct")
+    g.add("ev", "exposure", inputs={"image": "cct"}, stops=0.5)
+    g.add("grade", "cdl", inputs={"image": "ev"}, slope=[1.1, 1.0, 0.9],
+          offset=[0.01, 0.0, -0.01], power=[1.0, 1.05, 1.1])
+    g.add("sat", "saturation", inputs={"image": "grade"}, saturation=1.2)
+    return g
+
+
+def target_3(ctx):
+    import PyOpenColorIO as ocio
+
+    from trinodes.color.image import Image
+    from trinodes.engine.execute import Executor
+
+    frame = FRAMES["uhd"]
+    g = ocio_chain_graph("uhd")
+    ex = Executor(g, g.check())
+    ex.run(["sat"])
+    processors = []
+    space = "ACEScg"
+    for name in ("cct", "ev", "grade", "sat"):
+        node, p, c = ex.instance(name), ex.params_of(name), ex.context(name)
+        stub = {"image": Image(np.zeros((1, 1, 3), np.float32), space)}
+        processors.append(c.color.transform_processor(node.transform(stub, p, c)))
+        space = node.output_space(p, c, node.input_space(p, c, space))
+    buf = frame.copy()
+
+    def one_by_one():
+        for proc in processors:
+            proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))
+
+    times = race({"sequential": with_threads(1, one_by_one),
+                  "fused": with_threads(ctx.threads, lambda: render_once(g, "sat")),
+                  "unfused": with_threads(1, lambda: render_once(g, "sat", fuse=False))},
+                 ctx.repeat)
+    fused, sequential, unfused = times["fused"], times["sequential"], times["unfused"]
+    name = "4 OCIO processors one after another, 1 thread, in place"
+    return [row(3, f"fused processor, graph render, {ctx.threads} threads", fused, sequential,
+                name, 0.35),
+            row(3, "unfused graph render, 1 thread (info)", unfused, sequential, name, np.inf,
+                note="engine node by node")]
+
+
+def target_4(ctx):
+    from trinodes.method.fit import fit_structure
+    from trinodes.threads import set_threads
+
+    set_threads(ctx.threads)
+    frame = tiled(ctx.photo, 6000, 4000)
+    fit_structure(frame[:64], k=3)
+    timing = best_of(lambda: fit_structure(frame, k=3), ctx.repeat)
+    binned = fit_structure(frame, k=3)
+    t0 = time.perf_counter()
+    exact = fit_structure(frame, k=3, binned=False)
+    every = time.perf_counter() - t0
+    err = np.abs((np.degrees(binned.angles() - exact.angles()) + 180.0) % 360.0 - 180.0).max()
+    rows = [row(4, "fit_structure 6000x4000, binned", timing, 1.0, "1.0 s budget", 1.0,
+                note=f"unbinned fit {every:.1f} s"),
+            row(4, "binned vs every-pixel fit, vertex hue", float(err), 1.0, "0.5 deg", 0.5,
+                unit="deg")]
+    rows[1]["ratio"] = float(err)
+    rows[1]["passed"] = bool(err <= 0.5)
+    return rows
+
+
+def target_6(ctx):
+    from trinodes.method.fit import fit_structure
+    from trinodes.threads import set_threads
+
+    set_threads(ctx.threads)
+    source, target, _ = ctx.structures
+    sizes = {1: (1000, 1000), 4: (2000, 2000), 16: (4000, 4000)}
+    frames = {mpx: tiled(ctx.photo, w, h) for mpx, (w, h) in sizes.items()}
+    candidates = {}
+    for mpx, frame in frames.items():
+        candidates[("chain", mpx)] = lambda f=frame: kernel_chain(f, source, target)
+        candidates[("fit", mpx)] = lambda f=frame: fit_structure(f, k=3)
+    times = race(candidates, ctx.repeat)
+    chain = {m: times[("chain", m)] for m in sizes}
+    fit = {m: times[("fit", m)] for m in sizes}
+    ctx.scaling = {"chain": chain, "fit": fit}
+    rows = []
+    for label, times in (("target 1 chain", chain), ("target 4 fit", fit)):
+        per = {m: times[m] / m for m in times}
+        pts = ", ".join(f"{m} Mpx {times[m]:.3f} s" for m in times)
+        rows.append(row(6, f"{label}: per-Mpx cost 16 vs 1 Mpx", per[16], per[1],
+                        "per-Mpx cost at 1 Mpx", 1.25, note=pts))
+    return rows
+
+
+def target_5(ctx):
+    if ctx.skip_scale:
+        return []
+    folder, size = ctx.folder, ctx.scale_size
+    render_cli(folder, ctx, 256, "warm")     # compiles or loads every kernel into numba's cache
+    peak, wall = render_cli(folder, ctx, size, "scale")
+    frame_bytes = size * size * 3 * 4
+    mib = 1024 * 1024
+    return [row(5, f"trinodes render {size}^2 half EXR, peak RSS", peak / mib,
+                frame_bytes / mib, f"float32 RGB frame ({frame_bytes / mib:.0f} MiB)", 0.6,
+                unit="MiB", note=f"render {wall:.1f} s wall")]
+
+
+def render_cli(folder, ctx, size, name):
+    """``trinodes render`` of the scale graph on a ``size``^2 half EXR in a child process:
+    returns its peak RSS (bytes) and wall time."""
+    path = os.path.join(folder, f"{name}.exr")
+    write_half_exr(path, ctx.photo, size)
+    gpath = os.path.join(folder, f"{name}.json")
+    scale_graph(path, os.path.join(folder, f"{name}-out.exr")).save(gpath)
+    cmd = [sys.executable, "-m", "trinodes.cli", "render", gpath, "--quiet"]
+    env = dict(os.environ, TRINODES_THREADS=str(ctx.threads))
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stderr=subprocess.PIPE)
+    err = proc.stderr.read().decode()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"trinodes render failed:\n{err}")
+    return usage.ru_maxrss * 1024, wall                      # Linux: ru_maxrss in KiB
+
+
+def write_half_exr(path, photo, size, rows=512):
+    """A ``size x size`` half EXR of the tiled photograph, written in strips (little memory)."""
+    import OpenImageIO as oiio
+
+    out = oiio.ImageOutput.create(path)
+    spec = oiio.ImageSpec(size, size, 3, oiio.HALF)
+    spec.attribute("compression", "zip")
+    spec.attribute("oiio:ColorSpace", "ACEScg")
+    if not out.open(path, spec):
+        raise SystemExit(oiio.geterror())
+    band = tiled(photo, size, min(rows, size))
+    for y in range(0, size, rows):
+        n = min(rows, size - y)
+        out.write_scanlines(y, y + n, 0, band[:n].astype(np.float16))
+    out.close()
+
+
+def scale_graph(src, dst):
+    from trinodes.engine.graph import Graph
+
+    g = Graph(color={"working_space": "ACEScg"})
+    g.add("plate", "read", path=src, colorspace="ACEScg")
+    g.add("fit", "fit_structure", inputs={"image": "plate"}, k=3)
+    g.add("edit", "edit_structure", inputs={"structure": "fit"},   # vertices sorted by hue:
+          edits=[{"triangle": 0, "rotate_deg": -15}])             # turning 0 down folds none
+    g.add("ev", "exposure", inputs={"image": "plate"}, stops=0.25)
+    g.add("rec", "recolor", inputs={"image": "ev", "source": "fit", "target": "edit"})
+    g.add("filt", "structural_filter", inputs={"image": "rec", "structure": "edit"}, factor=0.5)
+    g.add("gam", "gamut_reproject", inputs={"image": "filt"})
+    g.add("sat", "saturation", inputs={"image": "gam"}, saturation=1.1)
+    g.add("out", "write", inputs={"image": "sat"}, path=dst, bit_depth="half")
+    return g
+
+
+#: Target number -> function ``(ctx) -> [rows]``, run in this order.
+TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 5: target_5}
+
+
+# -- preview accuracy and bake round trip ----------------------------------------------------------
+
+def accuracy(ctx):
+    """Preview against exact on the test photographs (max, p99 of max-channel |diff|)."""
+    from trinodes.threads import set_threads
+
+    set_threads(ctx.threads)
+    table = []
+    for name in PHOTOS:
+        photo = photo_linear(os.path.join(ROOT, "tests", "data", name))
+        FRAMES[name] = photo
+        source, target, paths = structures(photo, tempfile.mkdtemp(dir=ctx.folder))
+        g = method_graph(name, paths)
+        exact = render_once(g, "gam").rgb
+        entry = {"photo": name}
+        for size in (33, 65):
+            prev = render_once(g, "gam", quality="preview", preview_size=size).rgb
+            d = np.abs(prev - exact).max(axis=-1)
+            entry[size] = (float(d.max()), float(np.percentile(d, 99)))
+        table.append(entry)
+    return table
+
+
+def bake_round_trip(ctx):
+    """Bake the chain of one photo to .clf and .cube, apply with oiiotool, compare with renders."""
+    import shutil
+
+    import OpenImageIO as oiio
+
+    from trinodes.bake import bake_section
+
+    oiiotool = shutil.which("oiiotool") or os.path.join(os.path.dirname(sys.executable),
+                                                       "oiiotool")
+    photo = photo_linear(os.path.join(ROOT, "tests", "data", "coffee.png"))
+    folder = tempfile.mkdtemp(dir=ctx.folder)
+    plate = os.path.join(folder, "plate.exr")
+    out = oiio.ImageOutput.create(plate)
+    out.open(plate, oiio.ImageSpec(photo.shape[1], photo.shape[0], 3, oiio.FLOAT))
+    out.write_image(photo)
+    out.close()
+    g = scale_graph(plate, os.path.join(folder, "exact.exr"))
+    g.render()
+    g.nodes["out"].params["path"] = os.path.join(folder, "preview.exr")
+    g.render(quality="preview")
+    results = {}
+    for ext in (".clf", ".cube"):
+        lut = os.path.join(folder, f"look{ext}")
+        bake_section(g, "ev", "sat", lut, size=33)
+        dst = os.path.join(folder, f"oiio{ext}.exr")
+        subprocess.run([oiiotool, plate, "--ociofiletransform", lut, "-d", "half", "-o", dst],
+                       check=True, capture_output=True)
+        applied = _read(dst)
+        for against in ("exact", "preview"):
+            d = np.abs(applied - _read(os.path.join(folder, f"{against}.exr"))).max(axis=-1)
+            results[(ext, against)] = (float(d.max()), float(np.percentile(d, 99)))
+    return results
+
+
+def _read(path):
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(path)
+    try:
+        return inp.read_image(0, 0, 0, 3, oiio.FLOAT)
+    finally:
+        inp.close()
+
+
+# -- report ----------------------------------------------------------------------------------------
+
+def machine() -> str:
+    import numba
+    import PyOpenColorIO as ocio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next(l.split(":", 1)[1].strip() for l in fh if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"numba {numba.__version__}, OCIO {ocio.__version__}, load avg "
+            f"{os.getloadavg()[0]:.1f}")
+
+
+def print_rows(rows):
+    print(f"{'target':<7}{'what':<52}{'measured':>12}{'reference':>12}{'ratio':>8}{'limit':>7}  "
+          f"result")
+    for r in rows:
+        fmt = (lambda v: f"{v:9.1f} {r['unit']}") if r["unit"] == "MiB" else \
+              (lambda v: f"{v:9.3f} {r['unit']}")
+        limit = "-" if not np.isfinite(r["limit"]) else f"{r['limit']:g}"
+        result = "info" if not np.isfinite(r["limit"]) else ("PASS" if r["passed"] else "FAIL")
+        print(f"{r['target']:<7}{r['what']:<52}{fmt(r['measured']):>12}"
+              f"{fmt(r['reference']) if r['unit'] != 'deg' else '':>12}{r['ratio']:8.3f}"
+              f"{limit:>7}  {result}")
+        print(f"{'':7}  reference: {r['reference_name']}" + (f"; {r['note']}" if r['note'] else ""))
+
+
+def print_accuracy(table, bake):
+    if table:
+        print("\npreview vs exact, |diff| (linear, max over channels), per photograph:")
+        print(f"{'photo':<18}{'33^3 max':>10}{'33^3 p99':>10}{'65^3 max':>10}{'65^3 p99':>10}")
+        for e in table:
+            print(f"{e['photo']:<18}{e[33][0]:10.4f}{e[33][1]:10.4f}{e[65][0]:10.4f}"
+                  f"{e[65][1]:10.4f}")
+    if bake:
+        print("\ntrinodes bake (33^3) applied by oiiotool --ociofiletransform, half output, vs "
+              "trinodes renders:")
+        for (ext, against), (mx, p99) in bake.items():
+            print(f"  {ext:<6} vs {against:<8} max {mx:.5f}  p99 {p99:.5f}")
+
+
+class Context:
+    """Shared state of one benchmark run."""
+
+    def __init__(self, args):
+        self.repeat = args.repeat
+        self.threads = args.threads
+        self.skip_scale = args.skip_scale
+        self.scale_size = args.scale_size
+        self.folder = tempfile.mkdtemp(prefix="trinodes-bench-")
+        self.photo = photo_linear(PHOTO)
+        FRAMES["uhd"] = tiled(self.photo, *UHD)
+        self.structures = structures(FRAMES["uhd"], self.folder)
+        self.reference = None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5, help="runs per timing (best is kept)")
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--only", default="", help="comma-separated target numbers (default all)")
+    ap.add_argument("--skip-scale", action="store_true", help="skip target 5 (8K render)")
+    ap.add_argument("--scale-size", type=int, default=8192, help="target 5 frame size")
+    ap.add_argument("--skip-accuracy", action="store_true", help="skip the preview accuracy and "
+                    "bake round-trip tables")
+    ap.add_argument("--json", help="also write the results here")
+    args = ap.parse_args(argv)
+    register_frame_node()
+    ctx = Context(args)
+    only = {int(x) for x in args.only.split(",") if x}
+    print(f"machine: {machine()}; {args.threads} threads; best of {args.repeat}")
+    rows = []
+    for number, run in TARGETS.items():
+        if only and number not in only and not (number == 1 and 2 in only):
+            continue
+        rows += run(ctx)
+    print_rows(rows)
+    table = bake = None
+    if not args.skip_accuracy:
+        table, bake = accuracy(ctx), bake_round_trip(ctx)
+        print_accuracy(table, bake)
+    import shutil
+
+    shutil.rmtree(ctx.folder, ignore_errors=True)
+    failed = [r for r in rows if np.isfinite(r["limit"]) and not r["passed"]]
+    print(f"\n{len(rows) - len(failed)} of {len(rows)} rows within their limit"
+          + (f"; failed: {', '.join(str(r['target']) for r in failed)}" if failed else ""))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"machine": machine(), "rows": rows, "accuracy": table,
+                       "bake": {f"{k[0]} vs {k[1]}": v for k, v in (bake or {}).items()}},
+                      fh, indent=2, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,196 @@
+"""
+Frame patterns and frame ranges
+===============================
+
+File paths of image sequences name their frame with a *frame pattern*, as in Nuke: each ``#`` or
+``@`` stands for one digit (``plate.####.exr`` is ``plate.1001.exr``; ``plate.#.exr`` is
+``plate.7.exr`` and ``plate.1001.exr``), and printf's ``%04d`` (four digits) or ``%d`` (no
+padding) work too. This is *not* oiiotool's convention, where one ``#`` means four digits. A
+negative frame is padded like printf's ``%04d`` (the sign counts: ``####`` gives ``-001``).
+
+Frame ranges are written as on Nuke's and most render managers' command lines: ``1001-1100``,
+``1001-1100x2`` (every second frame), ``1,5,10-20`` (a list of items), or a single frame.
+
+Public API: :func:`has_frame_pattern`, :func:`expand_frame`, :func:`frame_path`,
+:func:`scan_frames`, :func:`parse_frames`, :func:`format_frames`, :data:`MAX_FRAMES`.
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+
+from ..errors import ImageIOError, Issue, ValidationError
+
+__all__ = ["has_frame_pattern", "expand_frame", "frame_path", "scan_frames", "parse_frames",
+           "format_frames", "MAX_FRAMES"]
+
+#: A frame token: a run of ``#``, a run of ``@``, or printf's ``%d`` / ``%0Nd``.
+_TOKEN = re.compile(r"#+|@+|%(0?\d*)d")
+_ITEM = re.compile(r"^(-?\d+)(?:-(-?\d+)(?:x(\d+))?)?$")
+
+#: The most frames one range may hold (a typo like ``1-100000000`` is an error, not a hang).
+MAX_FRAMES = 1_000_000
+
+
+def _width(match) -> int:
+    """Digits a token pads to: one per ``#``/``@``, N for ``%0Nd``, none for ``%d``."""
+    text = match.group(0)
+    if text[0] in "#@":
+        return len(text)
+    return int(match.group(1) or 0)
+
+
+def has_frame_pattern(path) -> bool:
+    """Whether ``path`` names its frame with ``#``, ``@`` or ``%d`` tokens.
+
+    Examples
+    --------
+    >>> [has_frame_pattern(p) for p in ("plate.####.exr", "plate.%04d.exr", "a.exr")]
+    [True, True, False]
+    """
+    return isinstance(path, str) and _TOKEN.search(path) is not None
+
+
+def expand_frame(path: str, frame: int) -> str:
+    """``path`` with every frame token replaced by ``frame``, zero-padded to the token's width.
+
+    Examples
+    --------
+    >>> expand_frame("plate.####.exr", 1001), expand_frame("plate.@@@.exr", 7)
+    ('plate.1001.exr', 'plate.007.exr')
+    >>> [expand_frame(p, 12) for p in ("plate.%04d.exr", "plate.%d.exr", "p.#.exr")]
+    ['plate.0012.exr', 'plate.12.exr', 'p.12.exr']
+    """
+    frame = int(frame)
+    return _TOKEN.sub(lambda m: f"{frame:0{_width(m)}d}", path)
+
+
+def frame_path(path: str, frame: int | None, field: str = "path") -> str:
+    """The file of ``frame`` for a path that may be a pattern (a plain path is returned as is).
+
+    Raises
+    ------
+    ImageIOError
+        ``path`` is a pattern but ``frame`` is None; the message names the path and the frames
+        found on disk.
+
+    Examples
+    --------
+    >>> frame_path("plate.####.exr", 1001), frame_path("still.exr", None)
+    ('plate.1001.exr', 'still.exr')
+    """
+    if not has_frame_pattern(path):
+        return path
+    if frame is None:
+        found = scan_frames(path)
+        hint = f" (frames on disk: {format_frames(found)})" if found else ""
+        raise ImageIOError(f"{path}: {field} is a frame pattern but no frame is set; render "
+                           f"with --frames{hint}")
+    return expand_frame(path, frame)
+
+
+def scan_frames(path: str) -> list:
+    """Frame numbers of the files on disk that match the pattern ``path``, sorted.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> for f in (1001, 1002, 1004):
+    ...     _ = (d / f"plate.{f}.exr").write_text("")
+    >>> scan_frames(str(d / "plate.####.exr"))
+    [1001, 1002, 1004]
+    """
+    parts, last = [], 0
+    for m in _TOKEN.finditer(path):
+        parts.append((path[last:m.start()], _width(m)))
+        last = m.end()
+    if not parts:
+        return []
+    tail = path[last:]
+    regex = "".join(re.escape(text) + (r"(-?\d{%d,})" % max(width, 1)) for text, width in parts)
+    matcher = re.compile(regex + re.escape(tail) + "$")
+    wildcard = "".join(glob.escape(text) + "*" for text, _ in parts) + glob.escape(tail)
+    frames = set()
+    for name in glob.glob(wildcard):
+        m = matcher.match(name)
+        frame = int(m.group(1)) if m else None
+        if m and len({int(g) for g in m.groups()}) == 1 and expand_frame(path, frame) == name:
+            frames.add(frame)
+    return sorted(frames)
+
+
+def _item_frames(item: str, where: str) -> range:
+    m = _ITEM.match(item)
+    if m is None:
+        raise ValidationError([Issue(where, f"{item!r} is not a frame, START-END or "
+                                     f"START-ENDxSTEP (e.g. 1001-1100x2)")])
+    start = int(m.group(1))
+    end = int(m.group(2)) if m.group(2) is not None else start
+    step = int(m.group(3)) if m.group(3) is not None else 1
+    if end < start:
+        raise ValidationError([Issue(where, f"{item!r} ends before it starts")])
+    if step < 1:
+        raise ValidationError([Issue(where, f"{item!r} has a step below 1")])
+    if (end - start) // step + 1 > MAX_FRAMES:
+        raise ValidationError([Issue(where, f"{item!r} holds more than {MAX_FRAMES} frames")])
+    return range(start, end + 1, step)
+
+
+def parse_frames(text, where: str = "--frames") -> list:
+    """The frames of a range text, sorted, each once.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated items, each a frame ``N``, a range ``A-B`` or a stepped range ``A-BxS``.
+    where : str
+        Where the text came from, for the error message (``--frames``, a parameter location).
+
+    Raises
+    ------
+    ValidationError
+        The text is empty or an item does not parse; one issue at ``where`` naming the item.
+
+    Examples
+    --------
+    >>> parse_frames("1001-1005"), parse_frames("1001-1010x3"), parse_frames("1,5,10-12")
+    ([1001, 1002, 1003, 1004, 1005], [1001, 1004, 1007, 1010], [1, 5, 10, 11, 12])
+    """
+    if isinstance(text, int) and not isinstance(text, bool):
+        return [text]
+    if not isinstance(text, str) or not text.strip():
+        raise ValidationError([Issue(where, f"expected frames like 1001-1100, got {text!r}")])
+    frames = set()
+    for item in text.split(","):
+        frames.update(_item_frames(item.strip(), where))
+        if len(frames) > MAX_FRAMES:
+            raise ValidationError([Issue(where, f"{text!r} holds more than {MAX_FRAMES} frames")])
+    return sorted(frames)
+
+
+def format_frames(frames) -> str:
+    """A short text for a set of frames: runs as ``A-B``, evenly stepped runs as ``A-BxS``.
+
+    Examples
+    --------
+    >>> format_frames([1001, 1002, 1003, 1007]), format_frames([1, 3, 5, 7]), format_frames([])
+    ('1001-1003,1007', '1-7x2', '')
+    """
+    frames = sorted(set(int(f) for f in frames))
+    items, i = [], 0
+    while i < len(frames):
+        j = i + 1
+        step = frames[j] - frames[i] if j < len(frames) else 1
+        while j < len(frames) and frames[j] - frames[j - 1] == step:
+            j += 1
+        run = frames[i:j]
+        if len(run) >= 3 or (len(run) == 2 and step == 1):
+            items.append(f"{run[0]}-{run[-1]}" + (f"x{step}" if step != 1 else ""))
+        else:
+            run = run[:1]
+            j = i + 1
+            items.append(str(run[0]))
+        i = j
+    return ",".join(items)
