@@ -3,7 +3,8 @@ The ``trinodes`` command
 ========================
 
 ``trinodes render GRAPH``, ``validate GRAPH``, ``nodes``, ``demo`` and the method's own commands.
-Exit status: 0 success, 2 bad input (graph, parameters, files), 1 internal error. Errors are one line
+Exit status: 0 success, 2 bad input (graph, parameters, files), 1 internal error, 3 frames were
+skipped (``--skip-bad-frames``). Errors are one line
 each on stderr; ``--debug`` adds the traceback.
 
 Public API: :func:`main`, :data:`COMMANDS`.
