@@ -241,6 +241,7 @@ def target_1_2(ctx):
         "engine": with_threads(n, lambda: render_once(g, "gam")),
         "preview": with_threads(n, lambda: render_once(g, "gam", quality="preview")),
         "apply": with_threads(n, _preview_apply_fn(g, frame)),
+        "apply_linear": with_threads(n, _preview_apply_fn(g, frame, "linear")),
     }, ctx.repeat)
     ref = ctx.reference = times["reference"]
     name = "OCIO Lut3D 33^3 tetrahedral, 1 thread"
@@ -248,16 +249,19 @@ def target_1_2(ctx):
             row(1, "exact chain, graph render", times["engine"], ref, name, 4.0),
             row(2, "preview chain, graph render (bake included)", times["preview"], ref, name,
                 0.7),
-            row(2, "preview chain, baked processor apply only", times["apply"], ref, name, 0.7)]
+            row(2, "preview chain, baked processor apply only", times["apply"], ref, name, 0.7,
+                note="log shaper (scene-linear HDR input, the default)"),
+            row(2, "preview apply only, linear shaper", times["apply_linear"], ref, name, 0.7,
+                note="no shaper: display-referred input in [0, 1]")]
 
 
-def _preview_apply_fn(g, frame):
+def _preview_apply_fn(g, frame, shaper="auto"):
     """The engine's apply of the baked chain to the frame (bake done once, beforehand)."""
     from trinodes.color.image import Image
     from trinodes.engine.execute import Executor
     from trinodes.engine.fuse import fused_apply
 
-    ex = Executor(g, g.check(), quality="preview")
+    ex = Executor(g, g.check(), quality="preview", preview_shaper=shaper)
     ex.values = ex.run(["s", "t"]).outputs
     image = Image(frame, "ACEScg")
     return lambda: fused_apply(ex, ["rec", "filt", "gam"], image)
@@ -381,13 +385,19 @@ def render_cli(folder, ctx, size, name):
     cmd = [sys.executable, "-m", "trinodes.cli", "render", gpath, "--quiet"]
     env = dict(os.environ, TRINODES_THREADS=str(ctx.threads))
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stderr=subprocess.PIPE)
-    err = proc.stderr.read().decode()
-    _, status, usage = os.wait4(proc.pid, 0)
+    # a fresh, small process starts the render: a child forked from this (large) benchmark
+    # process would count this process's pages in its peak RSS
+    proc = subprocess.run([sys.executable, "-c", _PEAK_RSS, *cmd], env=env, cwd=ROOT,
+                          capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"trinodes render failed:\n{err}")
-    return usage.ru_maxrss * 1024, wall                      # Linux: ru_maxrss in KiB
+    if proc.returncode != 0:
+        raise SystemExit(f"trinodes render failed:\n{proc.stderr}")
+    return int(proc.stdout.split()[-1]) * 1024, wall        # Linux: ru_maxrss in KiB
+
+
+#: Run argv[1:], print its peak RSS (KiB) from RUSAGE_CHILDREN; exit with its status.
+_PEAK_RSS = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(r.returncode)")
 
 
 def write_half_exr(path, photo, size, rows=512):
@@ -443,10 +453,12 @@ def accuracy(ctx):
         g = method_graph(name, paths)
         exact = render_once(g, "gam").rgb
         entry = {"photo": name}
-        for size in (33, 65):
-            prev = render_once(g, "gam", quality="preview", preview_size=size).rgb
-            d = np.abs(prev - exact).max(axis=-1)
-            entry[size] = (float(d.max()), float(np.percentile(d, 99)))
+        for shaper in ("log", "linear"):
+            for size in (33, 65):
+                prev = render_once(g, "gam", quality="preview", preview_size=size,
+                                   preview_shaper=shaper).rgb
+                d = np.abs(prev - exact).max(axis=-1)
+                entry[f"{shaper} {size}"] = (float(d.max()), float(np.percentile(d, 99)))
         table.append(entry)
     return table
 
@@ -529,11 +541,12 @@ def print_rows(rows):
 
 def print_accuracy(table, bake):
     if table:
-        print("\npreview vs exact, |diff| (linear, max over channels), per photograph:")
-        print(f"{'photo':<18}{'33^3 max':>10}{'33^3 p99':>10}{'65^3 max':>10}{'65^3 p99':>10}")
+        keys = [k for k in table[0] if k != "photo"]
+        print("\npreview vs exact, |diff| in linear ACEScg (max over channels), max / p99, "
+              "per photograph and shaper:")
+        print(f"{'photo':<18}" + "".join(f"{k + '^3':>18}" for k in keys))
         for e in table:
-            print(f"{e['photo']:<18}{e[33][0]:10.4f}{e[33][1]:10.4f}{e[65][0]:10.4f}"
-                  f"{e[65][1]:10.4f}")
+            print(f"{e['photo']:<18}" + "".join(f"{e[k][0]:9.4f}/{e[k][1]:<8.4f}" for k in keys))
     if bake:
         print("\ntrinodes bake (33^3) applied by oiiotool --ociofiletransform, half output, vs "
               "trinodes renders:")

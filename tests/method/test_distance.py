@@ -5,6 +5,7 @@ import pytest
 
 from trinodes.method.distance import (assign_accumulate, nearest_triangle, structure_params,
                                       triangle_distance)
+from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 
 RNG = np.random.default_rng(1234)
@@ -213,6 +214,23 @@ def test_nearest_ties_go_to_lowest_index():
     # other axis points are too, up to rounding
     _, d = nearest_triangle(np.array([[0.3, 0.3, 0.3], [1, 1, 1]]), s)
     assert np.all(d < 1e-15)
+
+
+def test_axis_ties_are_exact_and_go_to_index_zero():
+    """Colours behind both triangles: closest points on the axis, canonical distances."""
+    fr = Frame.from_axis()
+    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(np.radians([0.0, 90.0]),
+                                                            np.full(2, 0.3), np.full(2, 0.6)))
+    rng = np.random.default_rng(0)
+    n = 20000
+    c = fr.from_cylindrical(np.radians(rng.uniform(181, 269, n)), rng.uniform(0.01, 0.3, n),
+                            rng.uniform(0.05, 1.6, n))
+    idx, d = nearest_triangle(c, s)
+    assert idx.max() == 0
+    labels = assign_accumulate(c, np.ones(n), s.black, s.white, s.vertices)[0]
+    assert labels.max() == 0
+    _, r, h = fr.to_cylindrical(c)
+    np.testing.assert_allclose(d, np.hypot(r, h - np.clip(h, 0, fr.L)), rtol=1e-12)
 
 
 def test_nearest_image_shape_and_dtype():

@@ -12,7 +12,7 @@ from synthetic import render_spheres
 
 import trinodes.method.fit as fit_module
 from trinodes.errors import StructureError
-from trinodes.method.distance import nearest_triangle, triangle_distance
+from trinodes.method.distance import triangle_distance
 from trinodes.method.fit import color_histogram, fit_structure
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
@@ -352,20 +352,6 @@ def test_fit_is_bitwise_independent_of_the_thread_count(photo):
         assert one["1" + binned] == more["2" + binned] == more["3" + binned]
         here = fit_structure(photo("starry_night.jpg", 4), k=3, binned=binned == "True")
         assert json.dumps(here.to_dict(), allow_nan=False) == one["1" + binned]
-
-
-def test_axis_ties_go_to_index_zero_in_the_assignment():
-    fr = Frame.from_axis()
-    s = Structure((0, 0, 0), (1, 1, 1), fr.from_cylindrical(np.radians([0.0, 90.0]),
-                                                            np.full(2, 0.3), np.full(2, 0.6)))
-    rng = np.random.default_rng(0)
-    n = 20000
-    c = fr.from_cylindrical(np.radians(rng.uniform(181, 269, n)), rng.uniform(0.01, 0.3, n),
-                            rng.uniform(0.05, 1.6, n))
-    idx, d = nearest_triangle(c, s)
-    assert idx.max() == 0
-    _, r, h = fr.to_cylindrical(c)
-    np.testing.assert_allclose(d, np.hypot(r, h - np.clip(h, 0, fr.L)), rtol=1e-12)
 
 
 # ---- the plain METHOD.md iteration is not changed where it converges -------------------------

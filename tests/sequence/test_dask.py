@@ -80,12 +80,12 @@ def test_a_cluster_render_is_bit_identical_to_a_local_one(cluster, shot, capsys)
     out = pathlib.Path(folder) / "out"
     assert main(["render", graph, "--frames", "1-6", "--scheduler", cluster.scheduler_address]) == 0
     assert f"6 of 6 frames on {cluster.scheduler_address}" in capsys.readouterr().err
-    on_cluster, held = _files(out), open(os.path.join(folder, "held.json")).read()
+    on_cluster, held = _files(out), pathlib.Path(folder, "held.json").read_text()
     assert sorted(on_cluster) == [f"o.{f:04d}.exr" for f in FRAMES]
     os.remove(os.path.join(folder, "held.json"))
     assert main(["render", graph, "--frames", "1-6", "--workers", "2", "--quiet"]) == 0
     assert _files(out) == on_cluster
-    assert open(os.path.join(folder, "held.json")).read() == held
+    assert pathlib.Path(folder, "held.json").read_text() == held
 
 
 def test_bad_frames_are_reported_or_skipped_on_the_cluster(cluster, shot, capsys, monkeypatch):
@@ -151,4 +151,4 @@ def test_a_worker_killed_mid_render_loses_and_corrupts_no_frame(client, shot):
         local = render_frames(graph, FRAMES, workers=1)
     finally:
         set_threads(budget)
-    assert {os.path.basename(p): open(p, "rb").read() for p in local.written} == on_cluster
+    assert {os.path.basename(p): pathlib.Path(p).read_bytes() for p in local.written} == on_cluster

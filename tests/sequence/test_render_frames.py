@@ -49,6 +49,11 @@ def shot(plates, tmp_path):
     return make
 
 
+def _bytes(path) -> bytes:
+    with open(path, "rb") as fh:
+        return fh.read()
+
+
 def _pixels(path):
     inp = oiio.ImageInput.open(str(path))
     try:
@@ -75,10 +80,10 @@ def test_render_frames_writes_each_frame_with_its_number(shot, capsys):
 def test_local_workers_give_bit_identical_files(shot):
     g = Graph.load(shot())
     one = render_frames(g, FRAMES, workers=1)
-    first = {p: open(p, "rb").read() for p in one.written}
+    first = {p: _bytes(p) for p in one.written}
     two = render_frames(g, FRAMES, workers=2)
     assert two.workers == min(2, cpu_count()) and two.workers * two.threads <= cpu_count()
-    assert {p: open(p, "rb").read() for p in two.written} == first
+    assert {p: _bytes(p) for p in two.written} == first
 
 
 def test_frame_steps_and_lists(shot, capsys):

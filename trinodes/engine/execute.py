@@ -62,7 +62,16 @@ class RenderResult:
 
 
 class Executor:
-    """Run a validated graph with a resolved colour context."""
+    """Run a validated graph with a resolved colour context.
+
+    Options (``Graph.render(**options)`` passes them on): ``fuse`` (fuse chains of colour nodes,
+    default True), ``quality`` (a key of :data:`~trinodes.engine.fuse.QUALITIES`: ``"exact"``, the
+    default, or ``"preview"``, which bakes every maximal chain of unmasked colour nodes holding a
+    node that is not an OCIO transform into a shaper + 3-D LUT, see :mod:`.preview`; needs
+    ``fuse``), ``preview_size`` (lattice points per axis, 33) and ``preview_shaper`` (``"auto"`` or
+    a :data:`~trinodes.engine.preview.SHAPERS` name), ``stream_pixels`` and ``strip_rows``
+    (default: about :data:`DEFAULT_STRIP_PIXELS` pixels a strip), ``disk_cache``.
+    """
 
     def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
                  stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int | None = None,

@@ -153,7 +153,8 @@ def _triangle_consts(structure) -> np.ndarray:
 
 @njit(inline="always", **JIT)
 def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
-    """Closest point ``(qh, qx)`` to ``(ph, px)`` on the 2-D triangle B=(0,0), W=(L,0), T=(ht, rt).
+    """Closest point ``(qh, qx, on_axis)`` to ``(ph, px)`` on the 2-D triangle B=(0,0), W=(L,0),
+    T=(ht, rt); ``on_axis`` tells that it is on the axis edge (B, W or between, or a flat one).
 
     Branch-free version of Ericson's region method (*Real-Time Collision Detection*, 5.1.5):
     the Voronoi region is told by signs of dot products (first-order quantities, so a float32
@@ -189,7 +190,7 @@ def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
     flat = hi > zero
     qh = min(max(ph, lo), hi) if flat else qh
     qx = zero if flat else qx
-    return qh, qx
+    return qh, qx, on_axis | flat
 
 
 @njit(inline="always", **JIT)
@@ -198,18 +199,18 @@ def _tri32(X, Y, h, rr, fs, L, tc, j):
 
     ``(X, Y, h)`` are the frame coordinates ``(c - b).u``, ``(c - b).v``, ``(c - b).a``,
     ``rr = X^2 + Y^2``; ``fs`` the frame constants, ``tc`` the triangle table (see
-    :func:`_triangle_consts`). When the closest point is on the axis (``qx == 0``) the squared
-    distance is the canonical ``(h - qh)^2 + rr``, the same float for every triangle whose closest
-    point it is (exact ties stay exact).
+    :func:`_triangle_consts`). When the closest point is on the axis edge the squared distance is
+    the canonical ``(h - qh)^2 + rr``, the same float for every triangle whose closest point it
+    is (exact ties stay exact).
     """
     o = _TC * j
     cos_t, sin_t = F32(tc[o]), F32(tc[o + 1])
     xp = cos_t * X + sin_t * Y                      # in-plane, along the vertex direction
     yp = cos_t * Y - sin_t * X                      # along the plane's normal
-    qh, qx = _closest2d(h, xp, L, F32(tc[o + 2]), F32(tc[o + 3]), F32(tc[o + 5]),
-                        F32(tc[o + 6]), F32(tc[o + 4]), F32(tc[o + 10]), F0, F1)
-    dh2 = (h - qh) * (h - qh)
-    d2 = dh2 + rr if qx == F0 else dh2 + (xp - qx) * (xp - qx) + yp * yp
+    qh, qx, ax = _closest2d(h, xp, L, F32(tc[o + 2]), F32(tc[o + 3]), F32(tc[o + 5]),
+                            F32(tc[o + 6]), F32(tc[o + 4]), F32(tc[o + 10]), F0, F1)
+    e2 = (xp - qx) * (xp - qx) + yp * yp
+    d2 = (h - qh) * (h - qh) + (rr if ax else e2)
     return (qh * F32(fs[9]) + qx * F32(tc[o + 7]), qh * F32(fs[10]) + qx * F32(tc[o + 8]),
             qh * F32(fs[11]) + qx * F32(tc[o + 9]), d2)
 
@@ -220,8 +221,8 @@ def _tri64(X, Y, h, rr, fs, L, tc, j):
     o = _TC * j
     xp = tc[o] * X + tc[o + 1] * Y
     yp = tc[o] * Y - tc[o + 1] * X
-    qh, qx = _closest2d(h, xp, L, tc[o + 2], tc[o + 3], tc[o + 5], tc[o + 6], tc[o + 4],
-                        tc[o + 10], 0.0, 1.0)
+    qh, qx, _ = _closest2d(h, xp, L, tc[o + 2], tc[o + 3], tc[o + 5], tc[o + 6], tc[o + 4],
+                           tc[o + 10], 0.0, 1.0)
     dh2 = (h - qh) * (h - qh)
     d2 = dh2 + rr if qx == 0.0 else dh2 + (xp - qx) * (xp - qx) + yp * yp
     return (qh * fs[9] + qx * tc[o + 7], qh * fs[10] + qx * tc[o + 8],

@@ -21,9 +21,9 @@ Pipeline
    and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
    share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
    sensitive. Two numba passes (plus the range sample) build it: the cell of every pixel, then
-   the sums of every cell in pixel order, the cells split between threads by pixel count; so the
-   histogram is bitwise the same whatever the thread count (as is the whole fit: the assignment
-   sums use a chunking fixed by the number of points, see
+   the sums of every cell in pixel order, the cells split between threads (balanced on a
+   sample); so the histogram is bitwise the same whatever the thread count (as is the whole fit:
+   the assignment sums use a chunking fixed by the number of points, see
    :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
@@ -96,7 +96,7 @@ _EXTENT_TOL = 1e-4  # relative to L
 DEFAULT_BINS = 64
 
 _MAX_CELLS = 1 << 24
-_HISTOGRAM_BYTES = 1 << 29  # all per-thread cell counts together
+_BALANCE_SAMPLES = 1 << 18  # pixels sampled to split the histogram's cells between threads
 
 _JIT = dict(cache=True, fastmath=False)
 
@@ -199,30 +199,24 @@ def _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid):
 
 @njit(parallel=True, **_JIT)
 def _cell_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks, cid):
-    """Cell of every pixel into ``cid`` (-1: weighs nothing) and per-chunk pixel counts per cell.
+    """Cell of every pixel into ``cid`` (-1: the pixel weighs nothing).
 
     ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
-    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis). Counts are
-    integers, so their total does not depend on the chunking.
+    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
     """
     n_px = px.shape[0]
-    counts = np.zeros((nchunks, int(grid[0]) * int(grid[1]) * int(grid[2])), dtype=np.int32)
     step = (n_px + nchunks - 1) // nchunks
     for c in prange(nchunks):
         for n in range(c * step, min(n_px, (c + 1) * step)):
-            cell, _ = _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid)
-            cid[n] = cell
-            if cell >= 0:
-                counts[c, cell] += 1
-    return counts
+            cid[n], _ = _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid)
 
 
 @njit(parallel=True, **_JIT)
 def _sum_kernel(px, mask, has_mask, fp, inv_rmin, cid, bounds, n_cells):
     """``sum w c`` and ``sum w`` of every cell, in pixel order: the same for any ``bounds``.
 
-    Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so the parts hold about as many
-    pixels) and scans every pixel in order, adding those of its cells; so each cell's sum is the
+    Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so that the parts hold about as
+    many pixels of a sample) and scans every pixel in order, adding those of its cells; so each cell's sum is the
     same sequence of floating-point additions as a serial pass, whatever the thread count.
     """
     acc = np.zeros((n_cells, 4))
@@ -324,8 +318,7 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     shape = _bin_shape(bins)
     n_cells = int(np.prod(shape))
     # the thread count only splits the work: no sum depends on it (see _sum_kernel)
-    threads = max(1, min(numba.get_num_threads(), px.shape[0]))
-    nchunks = max(1, min(threads, _HISTOGRAM_BYTES // (4 * n_cells)))
+    nchunks = max(1, min(numba.get_num_threads(), px.shape[0]))
     # the grid spans a sample of the pixels; the few outside fall in the edge cells
     stride = max(1, px.shape[0] // _RANGE_SAMPLES)
     rng = _range_kernel(*args, nchunks, stride)
@@ -339,9 +332,10 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
     grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
     cid = np.empty(px.shape[0], dtype=np.int32)
-    counts = _cell_kernel(*args, grid, nchunks, cid)
-    cum = np.cumsum(counts.sum(axis=0, dtype=np.int64))
-    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, threads) / threads, side="right")
+    _cell_kernel(*args, grid, nchunks, cid)
+    sample = cid[::max(1, px.shape[0] // _BALANCE_SAMPLES)]
+    cum = np.cumsum(np.bincount(sample[sample >= 0], minlength=n_cells))
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, nchunks) / nchunks, side="right")
     bounds = np.concatenate([[0], cuts, [n_cells]]).astype(np.int64)
     acc = _sum_kernel(*args, cid, bounds, n_cells)
     occupied = np.flatnonzero(acc[:, 3] > 0)
