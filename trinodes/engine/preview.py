@@ -10,20 +10,22 @@ budget. The same baked transform is what ``trinodes bake`` writes as a ``.clf``,
 ``.spi3d`` file (:mod:`trinodes.bake`).
 
 Public API: :data:`SHAPERS` (registry), :class:`Shaper`, :func:`register_shaper`,
-:func:`shaper_for`, :func:`lattice`, :func:`bake_lut`, :func:`bake_chain`,
-:func:`preview_processor`, :data:`PREVIEW_OPTIMIZATION`.
+:func:`shaper_for`, :func:`lattice`, :func:`lut_transform`, :func:`bake_lut`, :func:`bake_chain`,
+:func:`preview_processor`, :data:`PREVIEW_OPTIMIZATION`, :data:`DEFAULT_SIZE`.
 
 Domain
 ------
-The LUT holds the chain's output values (no output shaper: ``.cube`` and ``.spi3d`` cannot hold
-one, and interpolating linear output measured as accurate as a log output on the test photos). Its
-input is the chain's input colour encoded by the shaper:
+The LUT holds the chain's output values unencoded: ``.cube`` and ``.spi3d`` cannot hold an output
+curve, so the preview and the exported files are one LUT, and on the structure chain a log-encoded
+output measured no more accurate (it would be on pure exposure-like chains: through the log shaper
+a scale is off by up to 0.6 % on greys at 33^3, a cell spanning 0.32 stops). Its input is the
+chain's input colour encoded by the shaper:
 
 - ``log`` (default for scene-linear input): ``y = s log2(x + 0.1) + o`` for ``x >= 0`` and a linear
   toe (same slope at 0) for negatives, mapping linear ``[-0.0625, 64]`` to ``[0, 1]``: negatives to
   ``-1/16`` and highlights to ``64`` (8.5 stops above 18% grey). An OCIO ``LogCameraTransform``.
   The offset ``0.1`` keeps the lattice denser near white than a pure log (ACEScct-like) curve
-  would, which halves the error on ordinary photographs.
+  would: about a quarter less error on ordinary photographs.
 - ``acescct``: the ACEScct curve (``LogCameraTransform``), linear ``[-0.0069, 222.9]``: for
   brighter HDR, at some cost in accuracy below 1.
 - ``linear``: none, domain ``[0, 1]`` (default when the input is not scene-linear: display-referred,
@@ -52,8 +54,8 @@ import PyOpenColorIO as ocio
 from ..color.config import CPU_OPTIMIZATION
 from ..color.image import Image
 
-__all__ = ["SHAPERS", "Shaper", "register_shaper", "shaper_for", "lattice", "bake_lut",
-           "bake_chain", "preview_processor", "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
+__all__ = ["SHAPERS", "Shaper", "register_shaper", "shaper_for", "lattice", "lut_transform",
+           "bake_lut", "bake_chain", "preview_processor", "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
 
 #: Lattice points per axis of a preview LUT.
 DEFAULT_SIZE = 33
@@ -180,7 +182,14 @@ def _apply_exact(transform, rgb) -> np.ndarray:
 
 
 def preview_processor(transform):
-    """CPU processor of a baked transform (OCIO defaults, processor cache off)."""
+    """CPU processor of a baked transform (OCIO defaults, processor cache off).
+
+    Examples
+    --------
+    >>> proc = preview_processor(bake_lut(lambda x: 1.0 - x, SHAPERS["linear"], size=3))
+    >>> proc.applyRGB([0.25, 0.5, 1.0])
+    [0.75, 0.5, 0.0]
+    """
     return _processor(transform, PREVIEW_OPTIMIZATION)
 
 
@@ -205,7 +214,13 @@ def _decode(shaper: Shaper, coords) -> np.ndarray:
 
 
 def lut_transform(values, size: int):
-    """A tetrahedral ``Lut3DTransform`` holding ``(size**3, 3)`` values in lattice order."""
+    """A tetrahedral ``Lut3DTransform`` holding ``(size**3, 3)`` values in lattice order.
+
+    Examples
+    --------
+    >>> lut_transform(lattice(3), 3).getGridSize()
+    3
+    """
     data = np.nan_to_num(np.asarray(values, np.float32)).reshape(-1)
     lut = ocio.Lut3DTransform()
     lut.setGridSize(int(size))
@@ -272,6 +287,17 @@ def bake_chain(executor, group, image_space: str, size: int = DEFAULT_SIZE, shap
     -------
     (ocio.GroupTransform, str, Shaper)
         The baked transform, the colour space of its output, the shaper used.
+
+    Examples
+    --------
+    >>> from trinodes.engine.execute import Executor
+    >>> from trinodes.engine.graph import Graph
+    >>> g = Graph()
+    >>> _ = g.add("src", "pattern", width=4, height=4)
+    >>> _ = g.add("cct", "colorspace", inputs={"image": "src"}, to="ACEScct")
+    >>> transform, space, shaper = bake_chain(Executor(g, g.check()), ["cct"], "ACEScg", 9, values={})
+    >>> space, shaper.name
+    ('ACEScct', 'log')
     """
     values = executor.values if values is None else values
     shaper = shaper if isinstance(shaper, Shaper) else shaper_for(executor.color, image_space,
