@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 import PyOpenColorIO as ocio
 
-from trinodes.errors import ColorError
-from trinodes.threads import parallel_rows
+from ..errors import ColorError
+from .apply import apply_processor
 
 __all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
            "ColorContext"]
@@ -520,10 +520,11 @@ class ColorContext:
 
     @staticmethod
     def apply(processor, rgb, threads=None) -> np.ndarray:
-        """Apply a CPU processor to ``(..., 3)`` colour through ``PackedImageDesc``; a new array.
+        """Apply a CPU processor to ``(..., 3)`` colour; a new float32 array (``rgb`` is left as
+        it is).
 
-        Pixels are split across ``threads`` (default: the process's thread budget,
-        :func:`trinodes.threads.get_threads`); OCIO releases the GIL while it applies.
+        Through :func:`trinodes.color.apply.apply_processor`: pixels split across ``threads``
+        (default: the process's thread budget, :func:`trinodes.threads.get_threads`).
 
         Examples
         --------
@@ -531,14 +532,12 @@ class ColorContext:
         >>> ctx.apply(ctx.processor("ACEScg", "ACEScg"), np.ones((2, 2, 3))).dtype
         dtype('float32')
         """
-        out = np.array(rgb, dtype=np.float32, order="C", copy=True)
-        if out.ndim == 0 or out.shape[-1] != 3:
-            raise ValueError(f"expected (..., 3) colour, got shape {out.shape}")
-        flat = out.reshape(-1, 3)
-        if flat.shape[0]:
-            parallel_rows(lambda block: processor.apply(
-                ocio.PackedImageDesc(block, block.shape[0], 1, 3)), flat, threads)
-        return out
+        src = np.asarray(rgb)
+        if src.ndim == 0 or src.shape[-1] != 3:
+            raise ValueError(f"expected (..., 3) colour, got shape {src.shape}")
+        if src.dtype == np.float32 and src.flags.c_contiguous:   # OCIO reads it, writes the copy
+            return apply_processor(processor, src, threads, out=np.empty(src.shape, np.float32))
+        return apply_processor(processor, np.array(src, dtype=np.float32, order="C"), threads)
 
     def convert(self, rgb, src, dst) -> np.ndarray:
         """``(..., 3)`` colour converted from ``src`` to ``dst``: a float32 copy (plain copy when

@@ -101,9 +101,15 @@ class Image:
         return None if i is None else self.pixels[:, :, i]
 
     def with_rgb(self, rgb: np.ndarray, colorspace: str | None = None) -> "Image":
-        """A new image with the colour channels replaced (other channels shared by copy)."""
-        px = self.pixels.copy()
-        px[:, :, :3] = rgb
+        """A new image with the colour channels replaced (other channels copied).
+
+        An RGB-only image takes a float32 C-contiguous ``rgb`` as it is (no copy): images are
+        never changed in place, so sharing memory is safe."""
+        if len(self.channels) == 3 and np.shape(rgb) == self.pixels.shape:
+            px = np.ascontiguousarray(rgb, dtype=np.float32)
+        else:
+            px = self.pixels.copy()
+            px[:, :, :3] = rgb
         return replace(self, pixels=px, colorspace=colorspace or self.colorspace,
                        metadata=dict(self.metadata))
 

@@ -23,7 +23,7 @@ from .graph import parse_ref
 from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
-from .pixels import blend, mask_weight
+from .pixels import blend, converted_image, mask_weight
 from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag
@@ -160,7 +160,7 @@ class Executor:
                 self._result.warnings.append(w)
 
     def converted(self, image, space):
-        return _converted(image, space, self.color)
+        return converted_image(image, space, self.color)
 
     def input_value(self, values, ref):
         return self._input_value(values, ref)
@@ -290,7 +290,7 @@ class Executor:
             raise NodeError(name, "a mask needs the node's output the same size as its input")
         base = before
         if before.colorspace != after.colorspace:
-            base = _converted(before, after.colorspace, self.color)
+            base = converted_image(before, after.colorspace, self.color)
         return {**outputs, "image": after.with_pixels(blend(base.pixels, after.pixels, weight))}
 
     @staticmethod
@@ -301,16 +301,3 @@ class Executor:
             if not accepts(port.kind, kind_of(outputs[port.name])):
                 raise TypeError(f"node {name!r} returned a {kind_of(outputs[port.name])} "
                                 f"on its {port.kind} output {port.name!r}")
-
-
-def _converted(image, space, color):
-    """``image`` with its colour converted to ``space`` (on unpremultiplied colour)."""
-    from .pixels import premultiply, unpremultiply
-
-    rgb, alpha = image.rgb, image.alpha
-    if alpha is not None:
-        rgb = unpremultiply(rgb, alpha)
-    rgb = color.convert(rgb, image.colorspace, space)
-    if alpha is not None:
-        rgb = premultiply(rgb, alpha)
-    return image.with_rgb(rgb, space)

@@ -17,7 +17,8 @@ ones have no other consumer and are not render targets, none has a mask, and all
 ``premult``; exact fusion also needs every ``mix`` at 1 (a baked chain evaluates ``mix``).
 
 Public API: :data:`QUALITIES` (registry), :func:`plan_fusion`, :func:`fused_apply`,
-:func:`is_baked`, :func:`bakes_node`, :func:`apply_processor`, :data:`LINE_PIXELS`.
+:func:`is_baked`, :func:`bakes_node`; :func:`apply_processor` and :data:`LINE_PIXELS` are
+:mod:`trinodes.color.apply`'s, re-exported.
 
 Examples
 --------
@@ -37,19 +38,14 @@ from dataclasses import replace
 import numpy as np
 import PyOpenColorIO as ocio
 
+from ..color.apply import LINE_PIXELS, apply_processor
 from ..color.image import Image
-from ..threads import parallel_rows
 from .graph import parse_ref
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
 __all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "apply_processor",
            "LINE_PIXELS"]
-
-#: Pixels per row of the image geometry handed to OCIO: OCIO converts one row at a time through a
-#: scratch buffer, so a whole block passed as a single row runs about 3x slower.
-LINE_PIXELS = 2048
-
 
 # -- which nodes may join a run --------------------------------------------------------------------
 
@@ -169,47 +165,6 @@ def _build_processor(executor, group, image_space):
     return executor.color.transform_processor(transform), space
 
 
-def apply_processor(processor, rgb, threads=None, out=None) -> np.ndarray:
-    """Apply an OCIO CPU processor to C-contiguous float32 ``(..., 3)`` colour.
-
-    In place, or from ``rgb`` into ``out`` (same shape; ``rgb`` is then left as it is). Pixels are
-    split in blocks across ``threads`` (default: the thread budget), each handed to OCIO as rows of
-    :data:`LINE_PIXELS` pixels. Returns the array written.
-
-    Examples
-    --------
-    >>> proc = ocio.Config.CreateRaw().getProcessor(
-    ...     ocio.MatrixTransform.Scale([2.0, 2.0, 2.0, 1.0])).getDefaultCPUProcessor()
-    >>> apply_processor(proc, np.ones((3, 3), np.float32))[0].tolist()
-    [2.0, 2.0, 2.0]
-    """
-    dst = rgb if out is None else out
-    src_flat, dst_flat = rgb.reshape(-1, 3), dst.reshape(-1, 3)
-    base = src_flat.ctypes.data
-
-    def block(part):  # a contiguous block of src_flat: the same rows of dst_flat
-        lo = (part.ctypes.data - base) // src_flat.strides[0]
-        _apply_rows(processor, part, None if out is None else dst_flat[lo:lo + part.shape[0]])
-
-    if src_flat.shape[0]:
-        parallel_rows(block, src_flat, threads)
-    return dst
-
-
-def _apply_rows(processor, src, dst=None):
-    """One contiguous block of pixels (into ``dst``, or in place), as full rows of LINE_PIXELS
-    and a last short row."""
-    full = src.shape[0] // LINE_PIXELS * LINE_PIXELS
-    parts = ((0, full, LINE_PIXELS, full // LINE_PIXELS),
-             (full, src.shape[0], src.shape[0] - full, 1))
-    for a, b, width, height in parts:
-        if b <= a:
-            continue
-        descs = [ocio.PackedImageDesc(x[a:b], width, height, 3) for x in (src, dst)
-                 if x is not None]
-        processor.apply(*descs)
-
-
 def fused_apply(executor, group, image: Image) -> Image:
     """Apply a fused run of nodes to an image (or a strip of one)."""
     key = (tuple(group), image.colorspace)
@@ -221,10 +176,6 @@ def fused_apply(executor, group, image: Image) -> Image:
     rgb, alpha = image.rgb, image.alpha
     if alpha is not None and executor.params_of(group[0]).premult:
         rgb = premultiply(apply_processor(processor, unpremultiply(rgb, alpha)), alpha)
-    elif rgb.flags.c_contiguous:
-        rgb = apply_processor(processor, rgb, out=np.empty(rgb.shape, np.float32))
     else:
-        rgb = apply_processor(processor, np.array(rgb, dtype=np.float32, order="C"))
-    if len(image.channels) == 3:  # the new pixels are the whole image: no copy
-        return image.with_pixels(rgb, space)
+        rgb = executor.color.apply(processor, rgb)
     return image.with_rgb(rgb, space)

@@ -6,8 +6,12 @@ Alpha (un)premultiplication, the colour-node wrapper and the mask/``mix`` blend,
 that no node re-implements them. All functions work on any slice of an image (whole frame, strip or
 tile).
 
-Public API: :func:`unpremultiply`, :func:`premultiply`, :func:`run_color_node`,
-:func:`mask_weight`, :func:`blend`.
+Public API: :func:`unpremultiply`, :func:`premultiply`, :func:`converted_rgb`,
+:func:`converted_image`, :func:`color_pixels`, :func:`run_color_node`, :func:`mask_weight`,
+:func:`blend`.
+
+Colour nodes never change their input in place: an input array may be shared with the cache and
+with other nodes.
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ import numpy as np
 from ..color.image import Image, Mask
 from ..errors import NodeError
 
-__all__ = ["unpremultiply", "premultiply", "run_color_node", "color_pixels", "mask_weight", "blend"]
+__all__ = ["unpremultiply", "premultiply", "converted_rgb", "converted_image", "color_pixels",
+           "run_color_node", "mask_weight", "blend"]
 
 
 def unpremultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -33,6 +38,22 @@ def premultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Colour times alpha where alpha is not 0 (inverse of :func:`unpremultiply`)."""
     a = alpha[..., None]
     return np.where(a != 0, rgb * a, rgb).astype(np.float32)
+
+
+def converted_rgb(rgb, alpha, src: str, dst: str, color) -> np.ndarray:
+    """Colour ``rgb`` (premultiplied by ``alpha`` unless it is ``None``) converted from ``src`` to
+    ``dst`` by ``color`` (a :class:`~trinodes.color.config.ColorContext`), on unpremultiplied
+    colour; a new array."""
+    if alpha is not None:
+        rgb = unpremultiply(rgb, alpha)
+    rgb = color.convert(rgb, src, dst)
+    return rgb if alpha is None else premultiply(rgb, alpha)
+
+
+def converted_image(image: Image, space: str, color) -> Image:
+    """``image`` with its colour converted to ``space`` (see :func:`converted_rgb`)."""
+    return image.with_rgb(converted_rgb(image.rgb, image.alpha, image.colorspace, space, color),
+                          space)
 
 
 def color_pixels(node, rgb, alpha, src_space, inputs, p, ctx, state):
@@ -59,8 +80,8 @@ def run_color_node(node, inputs: dict, p, ctx) -> Image:
     if node.is_identity(state):
         space = node.output_space(p, ctx, node.input_space(p, ctx, image.colorspace))
         return replace(image, colorspace=space)
-    rgb, space = color_pixels(node, np.array(image.rgb), image.alpha, image.colorspace,
-                              inputs, p, ctx, state)
+    rgb, space = color_pixels(node, image.rgb, image.alpha, image.colorspace, inputs, p, ctx,
+                              state)
     return image.with_rgb(rgb, space)
 
 

@@ -255,7 +255,7 @@ def _node_image(executor, name, image, values):
     state = node.prepare(inputs, p, ctx)
     if executor._result is not None:
         executor.note_warnings(ctx)
-    rgb, space = color_pixels(node, np.array(image.rgb), None, image.colorspace, inputs, p, ctx,
+    rgb, space = color_pixels(node, image.rgb, None, image.colorspace, inputs, p, ctx,
                               state)
     out = image.with_rgb(rgb, space)
     weight = mask_weight(None, p, out.size, name)

@@ -134,7 +134,7 @@ class _StripEvaluator:
         if name not in self.states:
             self.states[name] = node.prepare(inputs, p, ctx)
             self.ex.note_warnings(ctx)
-        rgb, space = color_pixels(node, np.array(image.rgb), image.alpha, image.colorspace,
+        rgb, space = color_pixels(node, image.rgb, image.alpha, image.colorspace,
                                   inputs, p, ctx, self.states[name])
         out = image.with_rgb(rgb, space)
         mask = inputs.get("mask")

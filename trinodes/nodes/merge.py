@@ -64,16 +64,11 @@ MERGE_OPS = {
 
 def _rgba(image: Image, ctx) -> np.ndarray:
     """Premultiplied RGBA ``(H, W, 4)`` float32 in the working space (alpha 1 when absent)."""
-    from ..engine.pixels import premultiply, unpremultiply
+    from ..engine.pixels import converted_rgb
 
-    rgb, alpha = np.array(image.rgb), image.alpha
-    work = ctx.color.working_space
+    rgb, alpha, work = image.rgb, image.alpha, ctx.color.working_space
     if image.colorspace != work:
-        if alpha is not None:
-            rgb = unpremultiply(rgb, alpha)
-        rgb = ctx.color.convert(rgb, image.colorspace, work)
-        if alpha is not None:
-            rgb = premultiply(rgb, alpha)
+        rgb = converted_rgb(rgb, alpha, image.colorspace, work, ctx.color)
     if alpha is None:
         alpha = np.ones(rgb.shape[:2], np.float32)
     return np.concatenate([rgb, alpha[..., None]], axis=-1).astype(np.float32)
