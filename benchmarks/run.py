@@ -242,6 +242,7 @@ def target_1_2(ctx):
         "preview": with_threads(n, lambda: render_once(g, "gam", quality="preview")),
         "apply": with_threads(n, _preview_apply_fn(g, frame)),
         "apply_linear": with_threads(n, _preview_apply_fn(g, frame, "linear")),
+        "lut_only": with_threads(n, _lut_only_fn(frame)),
     }, ctx.repeat)
     ref = ctx.reference = times["reference"]
     name = "OCIO Lut3D 33^3 tetrahedral, 1 thread"
@@ -252,7 +253,18 @@ def target_1_2(ctx):
             row(2, "preview chain, baked processor apply only", times["apply"], ref, name, 0.7,
                 note="log shaper (scene-linear HDR input, the default)"),
             row(2, "preview apply only, linear shaper", times["apply_linear"], ref, name, 0.7,
-                note="no shaper: display-referred input in [0, 1]")]
+                note="no shaper: display-referred input in [0, 1]"),
+            row(2, f"floor: the reference LUT alone, {n} threads (info)", times["lut_only"], ref,
+                name, np.inf, note="any OCIO shaper op adds >= 0.15 R to this")]
+
+
+def _lut_only_fn(frame):
+    """The reference Lut3D alone, applied by the engine's processor path across the threads."""
+    from trinodes.engine.fuse import apply_processor
+
+    proc, _ = lut_reference()
+    out = np.empty_like(frame)
+    return lambda: apply_processor(proc, frame, out=out)
 
 
 def _preview_apply_fn(g, frame, shaper="auto"):
@@ -290,29 +302,46 @@ def target_3(ctx):
     g = ocio_chain_graph("uhd")
     ex = Executor(g, g.check())
     ex.run(["sat"])
-    processors = []
+    transforms = []
     space = "ACEScg"
     for name in ("cct", "ev", "grade", "sat"):
         node, p, c = ex.instance(name), ex.params_of(name), ex.context(name)
         stub = {"image": Image(np.zeros((1, 1, 3), np.float32), space)}
-        processors.append(c.color.transform_processor(node.transform(stub, p, c)))
+        transforms.append(node.transform(stub, p, c))
         space = node.output_space(p, c, node.input_space(p, c, space))
+    processors = [ex.color.transform_processor(t) for t in transforms]
+    fast = [ex.color.transform_processor(t, ocio.OPTIMIZATION_DEFAULT) for t in transforms]
     buf = frame.copy()
 
-    def one_by_one():
-        for proc in processors:
-            proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))
+    def one_by_one(procs):
+        def run():
+            for proc in procs:
+                proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))
+        return run
 
-    times = race({"sequential": with_threads(1, one_by_one),
+    times = race({"sequential": with_threads(1, one_by_one(processors)),
+                  "sequential_fast": with_threads(1, one_by_one(fast)),
                   "fused": with_threads(ctx.threads, lambda: render_once(g, "sat")),
+                  "fused_1": with_threads(1, lambda: render_once(g, "sat")),
+                  "preview": with_threads(ctx.threads,
+                                          lambda: render_once(g, "sat", quality="preview")),
                   "unfused": with_threads(1, lambda: render_once(g, "sat", fuse=False))},
                  ctx.repeat)
-    fused, sequential, unfused = times["fused"], times["sequential"], times["unfused"]
+    sequential, seq_fast = times["sequential"], times["sequential_fast"]
     name = "4 OCIO processors one after another, 1 thread, in place"
-    return [row(3, f"fused processor, graph render, {ctx.threads} threads", fused, sequential,
-                name, 0.35),
-            row(3, "unfused graph render, 1 thread (info)", unfused, sequential, name, np.inf,
-                note="engine node by node")]
+    fast_name = name + ", OCIO default optimisation (fast log/pow)"
+    return [row(3, f"fused processor, graph render, {ctx.threads} threads", times["fused"],
+                sequential, name, 0.35, note="exact log2 and pow: the same math on both sides"),
+            row(3, "floor: fused processor, graph render, 1 thread (info)", times["fused_1"],
+                sequential, name, np.inf, note="fusing saves 3 of 4 passes; the exact log2 "
+                "(ACEScct) and pow (CDL) are most of the time"),
+            row(3, f"preview quality: fused, fast log/pow, {ctx.threads} threads", times["preview"],
+                sequential, name, 0.35, note="not like for like: approximate log/pow, "
+                "relative error <= 1e-4"),
+            row(3, "like for like, fast math both sides (info)", times["preview"], seq_fast,
+                fast_name, np.inf),
+            row(3, "unfused graph render, 1 thread (info)", times["unfused"], sequential, name,
+                np.inf, note="engine node by node")]
 
 
 def target_4(ctx):

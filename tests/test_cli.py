@@ -118,3 +118,36 @@ def test_fit_errors_are_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["fit", PHOTO, "--init", "1,2"])
     assert exit_info.value.code == 2
+
+
+def test_render_quality_preview_bakes_structure_chains(tmp_path, capsys):
+    import numpy as np
+    import OpenImageIO as oiio
+
+    graph = {"trinodes_graph": 1, "nodes": {
+        "src": {"op": "pattern", "params": {"kind": "hue_sweep", "width": 32, "height": 8}},
+        "fit": {"op": "fit_structure", "inputs": {"image": "src"}, "params": {"k": 2}},
+        "filt": {"op": "structural_filter", "inputs": {"image": "src", "structure": "fit"},
+                 "params": {"factor": 0.5}},
+        "out": {"op": "write", "inputs": {"image": "filt"}, "params": {"path": "out.exr"}}}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(graph))
+    assert main(["render", str(path), "--quiet"]) == 0
+    exact = oiio.ImageBuf(str(tmp_path / "out.exr")).get_pixels(oiio.FLOAT)
+    assert main(["render", str(path), "--quality", "preview", "--preview-size", "17"]) == 0
+    assert "1 baked into a preview LUT" in capsys.readouterr().err
+    preview = oiio.ImageBuf(str(tmp_path / "out.exr")).get_pixels(oiio.FLOAT)
+    assert not np.array_equal(exact, preview)
+    assert np.percentile(np.abs(exact - preview), 90) < 0.05
+
+
+@pytest.mark.parametrize("flags, field", [
+    (["--quality", "draft"], "--quality"),
+    (["--quality", "preview", "--preview-size", "1"], "--preview-size"),
+    (["--quality", "preview", "--preview-shaper", "gamma"], "--preview-shaper"),
+])
+def test_render_quality_flags_are_validated(graph_path, capsys, flags, field):
+    assert main(["render", str(graph_path), *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and field in err and "Traceback" not in err
+    assert not (graph_path.parent / "out.exr").exists()

@@ -79,11 +79,15 @@ def cmd_render(args) -> int:
         from .sequence.command import render_shot
 
         return render_shot(args, graph, _context_vars(args))
+    from .sequence.command import quality_options
+
+    options = quality_options(args)
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
-                          disk_cache=args.cache)
+                          disk_cache=args.cache, **options)
     parts = [f"{len(result.evaluated)} nodes"]
     for label, names in (("from cache", result.from_cache), ("fused", result.fused),
+                         ("baked into a preview LUT", result.baked),
                          ("streamed", result.streamed), ("outputs up to date", result.up_to_date)):
         if names:
             parts.append(f"{len(names)} {label}")
@@ -242,6 +246,13 @@ def _render_flags(parser):
 
     parser.add_argument("--cache", metavar="DIR", help="disk cache folder: re-rendering an "
                         "unchanged graph skips outputs that are still as written")
+    parser.add_argument("--quality", default="exact", help="exact (default) or preview: chains "
+                        "holding structure nodes baked into a shaper + 3-D LUT, for interactive "
+                        "use")
+    parser.add_argument("--preview-size", type=int, default=33, metavar="N",
+                        help="preview LUT lattice points per axis (default 33)")
+    parser.add_argument("--preview-shaper", default="auto", metavar="NAME",
+                        help="preview LUT input shaper: auto (default), log, acescct, linear")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--verbose", action="store_true", help="print per-node timings")
     parser.add_argument("--frames", metavar="RANGE", help="render these frames of a sequence "

@@ -320,3 +320,25 @@ def test_display_processor(pinned, rec709):
 def test_map_interop_name(pinned, rec709, oiio_name, pinned_space, rec709_space):
     assert pinned.map_interop_name(oiio_name) == pinned_space
     assert rec709.map_interop_name(oiio_name) == rec709_space
+
+
+def test_a_config_is_loaded_once_and_again_when_its_file_changes(tmp_path):
+    path = tmp_path / "mine.ocio"
+    shutil.copy(SHIPPED / "trinodes-rec709.ocio", path)
+    first, _ = resolve_config(cli=str(path))
+    assert resolve_config(cli=str(path))[0] is first
+    text = path.read_text().replace("name: trinodes-rec709", "name: changed")
+    path.write_text(text)
+    os.utime(path, ns=(os.stat(path).st_atime_ns, os.stat(path).st_mtime_ns + 10**9))
+    changed, _ = resolve_config(cli=str(path))
+    assert changed is not first and changed.getName() == "changed"
+
+
+def test_a_cached_config_follows_the_environment_it_reads(monkeypatch):
+    monkeypatch.setenv("SHOT", "sh010")
+    a = ColorContext.from_sources(cli=SHOT, env={})
+    monkeypatch.setenv("SHOT", "sh020")
+    b = ColorContext.from_sources(cli=SHOT, env={})
+    assert a.context.resolveStringVar("$SHOT") == "sh010"
+    assert b.context.resolveStringVar("$SHOT") == "sh020"
+    assert a.cache_id != b.cache_id

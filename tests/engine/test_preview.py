@@ -152,20 +152,22 @@ def test_preview_and_exact_have_different_keys_and_share_no_cache():
                               exact.outputs["gam"]["image"].rgb)
 
 
-def test_a_chain_of_ocio_transforms_stays_exact_in_preview():
+def test_a_chain_of_ocio_transforms_is_fused_with_fast_math_in_preview():
     def chain():
         g = Graph()
         g.add("src", "pattern", kind="hue_sweep", width=32, height=8)
         g.add("cct", "colorspace", inputs={"image": "src"}, to="ACEScct")
-        g.add("cdl", "cdl", inputs={"image": "cct"}, slope=[1.1, 1.0, 0.9])
+        g.add("cdl", "cdl", inputs={"image": "cct"}, slope=[1.1, 1.0, 0.9], power=[1.2, 1.0, 0.8])
         g.add("back", "colorspace", inputs={"image": "cdl"}, to="ACEScg")
         return g
     exact = chain().render(targets=["back"])
     preview = chain().render(targets=["back"], quality="preview")
     assert preview.baked == [] and preview.fused == exact.fused == ["cct", "cdl"]
-    assert preview.keys == exact.keys
-    np.testing.assert_array_equal(exact.outputs["back"]["image"].rgb,
-                                  preview.outputs["back"]["image"].rgb)
+    assert preview.keys["src"] == exact.keys["src"] and preview.keys["back"] != exact.keys["back"]
+    a, b = exact.outputs["back"]["image"].rgb, preview.outputs["back"]["image"].rgb
+    # OCIO's fast log/exp/pow: about 2e-5 relative
+    np.testing.assert_allclose(b, a, rtol=1e-4, atol=1e-6)
+    assert not np.array_equal(a, b)
 
 
 def test_transforms_next_to_a_structure_node_are_baked_with_it():

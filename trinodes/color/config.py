@@ -153,7 +153,36 @@ def _load_file(value: str, source: str):
 _LOADERS = (("ocio://", _load_builtin), (_SHIPPED_SCHEME, _load_shipped), ("", _load_file))
 
 
+#: Loaded, validated configs by :func:`_config_key`: each is read once per process (configs are
+#: never changed once loaded), and its cache ids by context, as computing one takes milliseconds.
+_LOADED = {}
+_CACHE_IDS = {}
+_LOADED_LOCK = threading.Lock()
+
+
+def _config_key(value: str):
+    """What a loaded config depends on: its source and, for a file, the file's size and time."""
+    if value.startswith("ocio://"):
+        return (value,)
+    path = shipped_configs().get(value, value)
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None                                  # not found: the loader says so
+    return (value, os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+def _env_key(config) -> tuple:
+    """The environment variables the config reads (its current context is made from them)."""
+    return tuple((n, os.environ.get(n)) for n in config.getEnvironmentVarNames())
+
+
 def _load_config(value: str, source: str):
+    key = _config_key(value)
+    with _LOADED_LOCK:
+        hit = _LOADED.get(key)
+    if hit is not None and _env_key(hit[0]) == hit[2]:
+        return hit[0], hit[1]
     loader = next(fn for prefix, fn in _LOADERS if value.startswith(prefix))
     config, resolved = loader(value, source)
     try:
@@ -161,7 +190,26 @@ def _load_config(value: str, source: str):
     except Exception as exc:
         raise ColorError(f"{source}: OCIO config '{value}' is invalid: "
                          f"{_first_line(exc)}") from exc
+    if key is not None:
+        with _LOADED_LOCK:
+            _LOADED[key] = (config, resolved, _env_key(config))
     return config, resolved
+
+
+def _cache_id(config, context, explicit: str) -> str:
+    """OCIO's cache id of ``config`` in ``context``, plus the explicit context variables and the
+    environment variables the config declares (OCIO's id leaves out values taken from the
+    environment: a ``$SHOT`` LUT path would otherwise keep its id when ``$SHOT`` changes)."""
+    env = _env_key(config)
+    loaded = any(entry[0] is config for entry in _LOADED.values())
+    key = (id(config), explicit, env)
+    if loaded and key in _CACHE_IDS:
+        return _CACHE_IDS[key]
+    cache_id = (config.getCacheID(context) + explicit
+                + "".join(f"|${name}={value}" for name, value in env if value is not None))
+    if loaded:
+        _CACHE_IDS[key] = cache_id
+    return cache_id
 
 
 def _graph_config(graph):
@@ -255,7 +303,7 @@ class ColorContext:
         # The config's id covers the variables the config itself uses; the explicit ones are
         # added because a processor's LUT path may use them too.
         explicit = "".join(f"|{k}={v}" for k, v in sorted(self.context_vars.items()))
-        self.cache_id = config.getCacheID(self.context) + explicit
+        self.cache_id = _cache_id(config, self.context, explicit)
         self._processors = {}
         self._lock = threading.Lock()
         self.working_space = self.resolve_space(working_space, field="color.working_space")
@@ -431,11 +479,13 @@ class ColorContext:
         """The OCIO transform that :meth:`processor` applies (for fusing node chains)."""
         return self._transform_recipe(src, dst, look, file, direction, file_space)[1]()
 
-    def transform_processor(self, transform):
+    def transform_processor(self, transform, optimization=None):
         """A CPU processor for any OCIO transform (e.g. a fused ``GroupTransform``).
 
-        Not cached here (a transform's printed form rounds its values, so it is no key); callers
-        keep the processor for as long as they need it.
+        ``optimization``: OCIO optimisation flags, default :data:`CPU_OPTIMIZATION` (OCIO's
+        default without its fast log/exp/pow approximations). Not cached here (a transform's
+        printed form rounds its values, so it is no key); callers keep the processor for as long
+        as they need it.
 
         Examples
         --------
@@ -446,7 +496,8 @@ class ColorContext:
         """
         try:
             return self.config.getProcessor(self.context, transform, ocio.TRANSFORM_DIR_FORWARD) \
-                .getOptimizedCPUProcessor(CPU_OPTIMIZATION)
+                .getOptimizedCPUProcessor(CPU_OPTIMIZATION if optimization is None
+                                          else optimization)
         except Exception as exc:
             raise ColorError(f"cannot build OCIO processor in config {self.config_name}: "
                              f"{_first_line(exc)}") from exc

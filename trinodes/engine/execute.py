@@ -24,7 +24,7 @@ from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
 from .pixels import blend, converted_image, mask_weight
-from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion
+from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion, preview_fuses
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag
 
@@ -123,9 +123,11 @@ class Executor:
 
     def _quality_key(self, name) -> str:
         """Key material of a node whose output a ``preview`` render bakes (changes downstream keys)."""
-        if self.quality == "exact" or not self.fuse or not bakes_node(self, name):
+        if self.quality == "exact" or not self.fuse:
             return ""
-        return f"|{self.quality}:{self.preview_size}:{self.preview_shaper}"
+        if bakes_node(self, name):
+            return f"|{self.quality}:{self.preview_size}:{self.preview_shaper}"
+        return f"|{self.quality}:fast" if preview_fuses(self, name) else ""
 
     def _color_id(self) -> str:
         return f"{self.color.cache_id}|{self.color.working_space}"

@@ -10,15 +10,16 @@ thread budget, instead of one pass per node.
 ``preview`` quality: every maximal chain of colour nodes without a mask that holds at least one
 node that is not an OCIO transform (``recolor``, ``structural_filter``, ``gamut_reproject``, any
 plugin point operator) is baked into ``shaper -> Lut3D`` (:mod:`.preview`) and applied as one
-processor; chains of OCIO transforms only are fused exactly, as above.
+processor; chains of OCIO transforms only are fused as above, with OCIO's default optimisation
+(its fast log/exp/pow, relative error about 2e-5: about twice as fast on log and power curves).
 
 A run of nodes fuses when each one after the first takes the previous one's image, the earlier
 ones have no other consumer and are not render targets, none has a mask, and all agree on
 ``premult``; exact fusion also needs every ``mix`` at 1 (a baked chain evaluates ``mix``).
 
 Public API: :data:`QUALITIES` (registry), :func:`plan_fusion`, :func:`fused_apply`,
-:func:`is_baked`, :func:`bakes_node`; :func:`apply_processor` and :data:`LINE_PIXELS` are
-:mod:`trinodes.color.apply`'s, re-exported.
+:func:`is_baked`, :func:`bakes_node`, :func:`preview_fuses`; :func:`apply_processor` and
+:data:`LINE_PIXELS` are :mod:`trinodes.color.apply`'s, re-exported.
 
 Examples
 --------
@@ -44,8 +45,8 @@ from .graph import parse_ref
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
-__all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "apply_processor",
-           "LINE_PIXELS"]
+__all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "preview_fuses",
+           "apply_processor", "LINE_PIXELS"]
 
 # -- which nodes may join a run --------------------------------------------------------------------
 
@@ -128,6 +129,11 @@ def plan_fusion(executor, order, targets, quality: str = "exact") -> dict:
     return QUALITIES[quality](executor, order, targets)
 
 
+def preview_fuses(executor, name) -> bool:
+    """Whether ``preview`` quality may fuse node ``name`` at OCIO's default (fast) optimisation."""
+    return _fusable(executor, name)
+
+
 def bakes_node(executor, name) -> bool:
     """Whether ``preview`` quality bakes node ``name``: an unmasked colour node that is not an OCIO
     transform (it always lies in a baked run, if only of itself)."""
@@ -161,8 +167,12 @@ def _build_processor(executor, group, image_space):
                                          size=getattr(executor, "preview_size", 33),
                                          shaper=getattr(executor, "preview_shaper", "auto"))
         return preview_processor(transform), space
+    from .preview import PREVIEW_OPTIMIZATION
+
     transform, space = _group_transform(executor, group, image_space)
-    return executor.color.transform_processor(transform), space
+    fast = executor.quality == "preview"
+    return executor.color.transform_processor(transform, PREVIEW_OPTIMIZATION if fast else None), \
+        space
 
 
 def fused_apply(executor, group, image: Image) -> Image:

@@ -8,7 +8,8 @@ The command line of a shot render: ``--frames RANGE`` renders those frames local
 render (exit status 2, the frame named); with it, bad frames are listed at the end and the exit
 status is :data:`EXIT_SKIPPED_FRAMES` (3).
 
-Public API: :func:`render_shot`, :func:`report`, :data:`EXIT_SKIPPED_FRAMES`.
+Public API: :func:`render_shot`, :func:`quality_options`, :func:`report`,
+:data:`EXIT_SKIPPED_FRAMES`.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from ..errors import Issue, ValidationError
 from .patterns import parse_frames
 from .render import skipped_summary
 
-__all__ = ["render_shot", "report", "EXIT_SKIPPED_FRAMES"]
+__all__ = ["render_shot", "quality_options", "report", "EXIT_SKIPPED_FRAMES"]
 
 #: Exit status of a render that skipped at least one frame.
 EXIT_SKIPPED_FRAMES = 3
@@ -35,6 +36,36 @@ def _scheduler(args):
     from .dask import SCHEDULER_ENV
 
     return args.scheduler or os.environ.get(SCHEDULER_ENV) or None
+
+
+def quality_options(args) -> dict:
+    """The ``Graph.render`` options of ``--quality``, ``--preview-size`` and ``--preview-shaper``.
+
+    Raises
+    ------
+    ValidationError
+        An unknown quality or shaper, or a lattice size outside 2 .. 129; the issue names the flag.
+    """
+    from ..bake import MAX_SIZE
+    from ..engine.fuse import QUALITIES
+    from ..engine.preview import SHAPERS
+
+    issues = []
+    if args.quality not in QUALITIES:
+        issues.append(Issue("--quality", f"expected one of {', '.join(QUALITIES)}, "
+                                         f"got {args.quality!r}"))
+    if not 2 <= args.preview_size <= MAX_SIZE:
+        issues.append(Issue("--preview-size", f"expected 2 .. {MAX_SIZE} lattice points, "
+                                              f"got {args.preview_size}"))
+    if args.preview_shaper != "auto" and args.preview_shaper not in SHAPERS:
+        issues.append(Issue("--preview-shaper", f"unknown shaper {args.preview_shaper!r} (known: "
+                                                f"auto, {', '.join(sorted(SHAPERS))})"))
+    if issues:
+        raise ValidationError(issues)
+    if args.quality == "exact":
+        return {}
+    return {"quality": args.quality, "preview_size": args.preview_size,
+            "preview_shaper": args.preview_shaper}
 
 
 def render_shot(args, graph, context_vars: dict) -> int:
@@ -52,7 +83,8 @@ def render_shot(args, graph, context_vars: dict) -> int:
     scheduler = _scheduler(args)
     progress = Progress(quiet=args.quiet)
     options = dict(ocio=args.ocio, context_vars=context_vars, disk_cache=args.cache,
-                   skip_bad_frames=args.skip_bad_frames, progress=progress)
+                   skip_bad_frames=args.skip_bad_frames, progress=progress,
+                   options=quality_options(args))
     if scheduler:
         from .dask import render_frames_dask
 

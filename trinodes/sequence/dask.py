@@ -125,7 +125,7 @@ def _outcomes(distributed, futures: dict, retries: int):
 
 def render_frames_dask(graph, frames, scheduler, ocio=None, context_vars=None,
                        skip_bad_frames: bool = False, disk_cache=None, progress=None,
-                       retries: int = DEFAULT_RETRIES) -> ShotResult:
+                       retries: int = DEFAULT_RETRIES, options=None) -> ShotResult:
     """Render ``frames`` of ``graph`` on a Dask cluster.
 
     Parameters
@@ -136,7 +136,7 @@ def render_frames_dask(graph, frames, scheduler, ocio=None, context_vars=None,
         Frames to render.
     scheduler : str or distributed.Client
         The scheduler's address (``tcp://HOST:8786``), or a connected client.
-    ocio, context_vars, skip_bad_frames, disk_cache, progress
+    ocio, context_vars, skip_bad_frames, disk_cache, progress, options
         As for :func:`~trinodes.sequence.local.render_frames`.
     retries : int
         Extra tries of a frame whose task failed other than by a trinodes error.
@@ -155,7 +155,7 @@ def render_frames_dask(graph, frames, scheduler, ocio=None, context_vars=None,
     ([1001, 1002], {})
     """
     distributed = _distributed()
-    plan = ShotPlan.make(graph, frames, ocio, context_vars, disk_cache)
+    plan = ShotPlan.make(graph, frames, ocio, context_vars, disk_cache, options)
     client, owned = connect(scheduler)
     token = uuid.uuid4().hex[:8]
     futures = {}

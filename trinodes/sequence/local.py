@@ -107,7 +107,8 @@ def _render_in_pool(plan, shot, workers, threads, skip_bad_frames, progress):
 
 
 def render_frames(graph, frames, workers: int | None = None, ocio=None, context_vars=None,
-                  skip_bad_frames: bool = False, disk_cache=None, progress=None) -> ShotResult:
+                  skip_bad_frames: bool = False, disk_cache=None, progress=None,
+                  options=None) -> ShotResult:
     """Render ``frames`` of ``graph`` on this machine.
 
     Parameters
@@ -127,6 +128,9 @@ def render_frames(graph, frames, workers: int | None = None, ocio=None, context_
         A ``--cache`` folder shared by every frame.
     progress : callable, optional
         ``progress(done, total, label)`` after each frame.
+    options : dict, optional
+        Further :meth:`Graph.render` options for every frame (``quality``, ``preview_size``,
+        ``preview_shaper``).
 
     Returns
     -------
@@ -150,7 +154,7 @@ def render_frames(graph, frames, workers: int | None = None, ocio=None, context_
     >>> [os.path.basename(p) for p in shot.written], shot.skipped
     (['out.0001.exr', 'out.0002.exr', 'out.0003.exr'], {})
     """
-    plan = ShotPlan.make(graph, frames, ocio, context_vars, disk_cache)
+    plan = ShotPlan.make(graph, frames, ocio, context_vars, disk_cache, options)
     workers, threads = plan_workers(workers, len(plan.frames))
     prepared = prepare_shot(plan, skip_bad_frames=skip_bad_frames)
     shot = ShotResult(frames=plan.frames, prepared=prepared.written, warnings=prepared.warnings,

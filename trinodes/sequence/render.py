@@ -43,6 +43,7 @@ class FrameJob:
     context_vars: tuple = ()  # sorted (key, value) pairs
     disk_cache: str | None = None
     threads: int | None = None  # kernel thread budget in the process that renders it
+    options: tuple = ()  # further Graph.render options, sorted (name, value) pairs: quality...
 
 
 @dataclass
@@ -133,7 +134,7 @@ def render_frame(job: FrameJob) -> FrameOutcome:
     try:
         graph = frame_graph(_parsed(job.graph_json, job.source), job.frame)
         result = graph.render(ocio=job.ocio, context_vars=dict(job.context_vars), frame=job.frame,
-                              disk_cache=job.disk_cache)
+                              disk_cache=job.disk_cache, **dict(job.options))
     except TrinodesError as exc:
         return FrameOutcome(job.frame, error=str(exc).splitlines()[0],
                             seconds=time.perf_counter() - start)
@@ -152,9 +153,11 @@ class ShotPlan:
     ocio: str | None
     context_vars: tuple
     disk_cache: str | None = None
+    options: tuple = ()
 
     @classmethod
-    def make(cls, graph, frames, ocio=None, context_vars=None, disk_cache=None) -> "ShotPlan":
+    def make(cls, graph, frames, ocio=None, context_vars=None, disk_cache=None,
+             options=None) -> "ShotPlan":
         """Validate ``graph`` at its first frame and pin the OCIO config every worker loads.
 
         Raises
@@ -178,11 +181,12 @@ class ShotPlan:
         source = os.path.abspath(graph.path or "untitled.json")
         return cls(graph.to_json(), source, frames, color.config_name,
                    tuple(sorted((context_vars or {}).items())),
-                   os.path.abspath(disk_cache) if disk_cache else None)
+                   os.path.abspath(disk_cache) if disk_cache else None,
+                   tuple(sorted((options or {}).items())))
 
     def job(self, frame: int, threads: int | None = None) -> FrameJob:
         return FrameJob(self.graph_json, self.source, frame, self.ocio, self.context_vars,
-                        self.disk_cache, threads)
+                        self.disk_cache, threads, self.options)
 
     def jobs(self, threads: int | None = None) -> list:
         return [self.job(f, threads) for f in self.frames]
