@@ -21,34 +21,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+from frames import ROOT, UHD, reference_lut, uhd_photo  # noqa: E402
 
-W, H = 3840, 2160
+W, H = UHD
 
 
 def load_frame(path: str | None, rng) -> np.ndarray:
     """A UHD float32 linear frame: a tiled photograph, or uniform noise when ``path`` is None."""
     if path is None:
         return rng.random((H, W, 3), dtype=np.float32)
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(path)
-    if inp is None:
-        raise SystemExit(f"cannot read {path}")
-    try:
-        pixels = inp.read_image(0, 0, 0, 3, "uint8")
-    finally:
-        inp.close()
-    x = pixels[..., :3] / 255.0
-    lin = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-    reps = (-(-H // lin.shape[0]), -(-W // lin.shape[1]), 1)
-    return np.ascontiguousarray(np.tile(lin, reps)[:H, :W])
+    return uhd_photo(path)
 
 
 def structures():
@@ -65,21 +51,6 @@ def structures():
         {"triangle": "green", "rotate_deg": -15, "scale_radius": 1.2},
         {"triangle": "blue", "rotate_deg": 35, "scale_height": 1.1}])
     return source, target
-
-
-def ocio_lut_processor():
-    """A CPU processor for a 33^3 tetrahedral Lut3DTransform (a mild grade)."""
-    import PyOpenColorIO as ocio
-
-    n = 33
-    g = np.linspace(0.0, 1.0, n, dtype=np.float32)
-    b, gg, r = np.meshgrid(g, g, g, indexing="ij")           # red varies fastest
-    lut = np.stack([r ** 0.9, 0.05 + 0.9 * gg, b ** 1.1], axis=-1).astype(np.float32)
-    t = ocio.Lut3DTransform()
-    t.setGridSize(n)
-    t.setData(np.ascontiguousarray(lut.reshape(-1)))
-    t.setInterpolation(ocio.INTERP_TETRAHEDRAL)
-    return ocio.Config.CreateRaw().getProcessor(t).getDefaultCPUProcessor()
 
 
 def best_of(fn, repeat):
@@ -99,7 +70,7 @@ def main(argv=None):
     ap.add_argument("--reference", action="store_true",
                     help="also time the float64 numpy reference chain (once; slow)")
     src = ap.add_mutually_exclusive_group()
-    src.add_argument("--image", default=os.path.join(os.path.dirname(HERE), "tests", "data",
+    src.add_argument("--image", default=os.path.join(ROOT, "tests", "data",
                                                      "astronaut.png"))
     src.add_argument("--random", action="store_true", help="uniform noise instead of a photo")
     args = ap.parse_args(argv)
@@ -122,7 +93,7 @@ def main(argv=None):
         return gamut_reproject(b, target.black, target.white)
 
     out = chain()                                           # warm-up: compile / load the cache
-    proc = ocio_lut_processor()
+    proc = reference_lut()[0]
 
     def lut():
         buf = frame.copy()

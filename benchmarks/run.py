@@ -45,12 +45,8 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, ROOT)
+from frames import PHOTO, ROOT, UHD, photo_linear, reference_lut, tiled  # noqa: E402
 
-UHD = (3840, 2160)
-PHOTO = os.path.join(ROOT, "tests", "data", "astronaut.png")
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")
 FRAMES = {}  # key -> frame, for the bench_frame node
@@ -60,27 +56,6 @@ __all__ = ["main"]
 
 # -- frames and timing -----------------------------------------------------------------------------
 
-def photo_linear(path) -> np.ndarray:
-    """A photograph, sRGB-decoded to linear float32 ``(H, W, 3)``."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(path)
-    if inp is None:
-        raise SystemExit(f"cannot read {path}")
-    try:
-        pixels = inp.read_image(0, 0, 0, 3, "uint8")
-    finally:
-        inp.close()
-    x = pixels[..., :3] / 255.0
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-
-
-def tiled(photo, width, height) -> np.ndarray:
-    """``photo`` tiled to ``width x height``, C-contiguous."""
-    reps = (-(-height // photo.shape[0]), -(-width // photo.shape[1]), 1)
-    return np.ascontiguousarray(np.tile(photo, reps)[:height, :width])
-
-
 def best_of(fn, repeat) -> float:
     """Minimum wall time of ``repeat`` calls of ``fn``."""
     best = np.inf
@@ -89,25 +64,6 @@ def best_of(fn, repeat) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
-
-
-def lut_reference():
-    """``(processor, apply)``: the 33^3 tetrahedral Lut3D reference on one thread, in place."""
-    import PyOpenColorIO as ocio
-
-    n = 33
-    g = np.linspace(0.0, 1.0, n, dtype=np.float32)
-    r, gg, b = np.meshgrid(g, g, g, indexing="ij")           # OCIO order: blue fastest
-    lut = np.stack([r ** 0.9, 0.05 + 0.9 * gg, b ** 1.1], axis=-1).astype(np.float32)
-    t = ocio.Lut3DTransform()
-    t.setGridSize(n)
-    t.setData(np.ascontiguousarray(lut.reshape(-1)))
-    t.setInterpolation(ocio.INTERP_TETRAHEDRAL)
-    proc = ocio.Config.CreateRaw().getProcessor(t).getDefaultCPUProcessor()
-
-    def apply(buf):
-        proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))
-    return proc, apply
 
 
 def race(candidates: dict, rounds: int) -> dict:
@@ -136,7 +92,7 @@ def with_threads(n, fn):
 
 def reference_fn(frame):
     """The reference apply, in place on a private copy of ``frame``, one thread."""
-    _, apply = lut_reference()
+    _, apply = reference_lut()
     buf = frame.copy()
     return lambda: apply(buf)
 
@@ -262,7 +218,7 @@ def _lut_only_fn(frame):
     """The reference Lut3D alone, applied by the engine's processor path across the threads."""
     from trinodes.engine.fuse import apply_processor
 
-    proc, _ = lut_reference()
+    proc, _ = reference_lut()
     out = np.empty_like(frame)
     return lambda: apply_processor(proc, frame, out=out)
 

@@ -35,28 +35,9 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+from frames import PHOTO as DEFAULT_IMAGE, UHD, uhd_photo  # noqa: E402
 
-W, H = 3840, 2160
-DEFAULT_IMAGE = os.path.join(os.path.dirname(HERE), "tests", "data", "astronaut.png")
-
-
-def uhd_photo(path: str) -> np.ndarray:
-    """A UHD float32 linear frame: the photograph sRGB-decoded and tiled."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(path)
-    if inp is None:
-        raise SystemExit(f"cannot read {path}")
-    try:
-        pixels = inp.read_image(0, 0, 0, 3, "uint8")
-    finally:
-        inp.close()
-    x = pixels[..., :3] / 255.0
-    lin = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-    reps = (-(-H // lin.shape[0]), -(-W // lin.shape[1]), 1)
-    return np.ascontiguousarray(np.tile(lin, reps)[:H, :W])
+W, H = UHD
 
 
 def write_plates(folder: str, frames: list, image: str) -> None:

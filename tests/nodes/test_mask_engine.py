@@ -6,25 +6,13 @@ import pytest
 
 from trinodes.engine import Graph
 from trinodes.errors import NodeError
+from image_files import write_image as write
 
 CHAIN = (("exposure", {"stops": 0.5}),
          ("cdl", {"slope": [1.1, 1.0, 0.9], "power": [1.0, 1.1, 1.0]}),
          ("saturation", {"saturation": 1.3}),
          ("grade", {"lift": [0.01, 0, 0], "gain": [1.2, 1, 1]}),
          ("contrast", {"contrast": 1.2}))
-
-
-def write(path, pixels, channels=None):
-    pixels = np.asarray(pixels, np.float32)
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], oiio.FLOAT)
-    if channels:
-        spec.channelnames = channels
-        if "A" in channels:
-            spec.alpha_channel = channels.index("A")
-    buf = oiio.ImageBuf(spec)
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
-    assert buf.write(str(path)), buf.geterror()
-    return str(path)
 
 
 def plate(shape=(8, 10)):

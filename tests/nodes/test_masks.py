@@ -13,21 +13,7 @@ from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 from trinodes.nodes.masks import window
 from trinodes.nodes.point import luma_weights
-
-
-def write(path, pixels, channels=None, fmt=oiio.FLOAT):
-    pixels = np.asarray(pixels)
-    if pixels.ndim == 2:
-        pixels = pixels[..., None]
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
-    if channels:
-        spec.channelnames = channels
-        if "A" in channels:
-            spec.alpha_channel = channels.index("A")
-    buf = oiio.ImageBuf(spec)
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
-    assert buf.write(str(path)), buf.geterror()
-    return str(path)
+from image_files import write_image as write
 
 
 def graph(tmp_path, pixels, channels=None):

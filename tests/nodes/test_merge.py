@@ -7,18 +7,7 @@ import pytest
 from trinodes.engine import Graph
 from trinodes.errors import NodeError
 from trinodes.nodes.merge import MERGE_OPS
-
-
-def write(path, pixels, channels=None, fmt=oiio.FLOAT):
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
-    if channels:
-        spec.channelnames = channels
-        if "A" in channels:
-            spec.alpha_channel = channels.index("A")
-    buf = oiio.ImageBuf(spec)
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
-    assert buf.write(str(path)), buf.geterror()
-    return str(path)
+from image_files import write_image as write
 
 
 def rgba(seed, shape=(6, 7)):

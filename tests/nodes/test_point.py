@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import numpy as np
-import OpenImageIO as oiio
 import PyOpenColorIO as ocio
 import pytest
 
@@ -15,6 +14,7 @@ from trinodes.engine import Graph, registry
 from trinodes.engine.node import RenderContext
 from trinodes.engine.params import Params
 from trinodes.nodes.point import luma_weights
+from image_files import read_image as read_exr, write_image as write_exr
 
 OIIOTOOL = os.path.join(os.path.dirname(sys.executable), "oiiotool")
 REC709 = {"config": "trinodes://rec709"}
@@ -29,22 +29,6 @@ CHANGED = {
     "grade": {"lift": [0.02, 0.0, 0.0], "gamma": [1.0, 1.2, 1.0], "gain": [1.1, 1.0, 0.9]},
     "clamp": {"min": 0.0, "max": 1.0},
 }
-
-
-def write_exr(path, pixels, channels=None):
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], oiio.FLOAT)
-    if channels:
-        spec.channelnames = channels
-        if "A" in channels:
-            spec.alpha_channel = channels.index("A")
-    buf = oiio.ImageBuf(spec)
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels, np.float32))
-    assert buf.write(str(path), oiio.FLOAT), buf.geterror()
-    return str(path)
-
-
-def read_exr(path):
-    return oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)
 
 
 def oiiotool(*args):

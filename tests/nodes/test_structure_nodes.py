@@ -9,9 +9,9 @@ import PyOpenColorIO as ocio
 
 from synthetic import render_spheres
 from trinodes.color.image import Image
-from trinodes.engine import ColorNode, Node, Output, register
+from trinodes.engine import Node, Output, register
 from trinodes.engine.graph import Graph
-from trinodes.errors import NodeError, ValidationError
+from trinodes.errors import NodeError
 from trinodes.method.structure import Structure
 
 DIFFUSE = [[0.7, 0.2, 0.1], [0.15, 0.6, 0.2], [0.1, 0.2, 0.7]]

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .graph import parse_ref
 from .node import ColorNode, Node
 from .pixels import blend, color_pixels, mask_weight
