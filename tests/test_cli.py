@@ -151,3 +151,37 @@ def test_render_quality_flags_are_validated(graph_path, capsys, flags, field):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and field in err and "Traceback" not in err
     assert not (graph_path.parent / "out.exr").exists()
+
+
+def test_validate_and_render_name_a_missing_input_file(tmp_path, capsys):
+    graph = {"trinodes_graph": 1, "nodes": {
+        "src": {"op": "read", "params": {"path": "plate.exr"}},
+        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "out.exr"}}}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(graph))
+    for command in ("validate", "render"):
+        assert main([command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err == (f"trinodes: error: {path}: /nodes/src/params/path: file 'plate.exr' not "
+                       f"found (in {tmp_path})\n")
+
+
+def test_render_of_a_graph_that_writes_nothing_says_so(tmp_path, capsys):
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps({"trinodes_graph": 1, "nodes": {"src": GRAPH["nodes"]["src"]}}))
+    assert main(["render", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"trinodes: error: {path}: /nodes: nothing to render") and "write" in err
+
+
+def test_set_gives_text_parameters_their_text(graph_path, capsys):
+    # a part index and a number-like CDL id are text parameters: --set must not make them ints
+    from trinodes.engine.graph import Graph, parse_set
+
+    g = Graph.load(graph_path)
+    g.add("cdl", "cdl", inputs={"image": "src"})
+    g.add("plate", "read", path="plate.exr")
+    over = dict([parse_set("plate.part=1"), parse_set("cdl.cccid=3"), parse_set("src.width=4")])
+    params = {n: nd.params for n, nd in g.with_overrides(over).nodes.items()}
+    assert params["plate"]["part"] == "1" and params["cdl"]["cccid"] == "3"
+    assert params["src"]["width"] == 4

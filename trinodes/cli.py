@@ -64,9 +64,29 @@ def _load(args):
 
 
 # -- commands ----------------------------------------------------------------------------------
+def _check_files(graph) -> None:
+    from .engine.validate import missing_file_issues
+
+    issues = missing_file_issues(graph)
+    if issues:
+        raise ValidationError(issues, graph.path)
+
+
+def _check_renders_something(graph) -> None:
+    from .engine import registry
+
+    if not any(registry.get(nd.op) is not None and registry.get(nd.op).sink
+               for nd in graph.nodes.values()):
+        sinks = ", ".join(op for op in registry.ops() if registry.get(op).sink)
+        raise ValidationError([_issue("/nodes", f"nothing to render: no node writes a file "
+                                                f"(add one of: {sinks})")], graph.path)
+
+
 def cmd_validate(args) -> int:
     graph = _load(args)
     graph.check(ocio=args.ocio, context_vars=_context_vars(args))
+    if getattr(args, "frames", None) is None:
+        _check_files(graph)
     print(f"{args.graph}: valid ({len(graph.nodes)} nodes)")
     return EXIT_OK
 
@@ -82,6 +102,9 @@ def cmd_render(args) -> int:
     from .sequence.command import quality_options
 
     options = quality_options(args)
+    graph.check(ocio=args.ocio, context_vars=_context_vars(args))
+    _check_files(graph)
+    _check_renders_something(graph)
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
                           disk_cache=args.cache, **options)

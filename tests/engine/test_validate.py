@@ -119,3 +119,47 @@ def test_nan_literal_is_rejected(graph_file):
     with pytest.raises(ValidationError):
         Graph.load(graph_file('{"trinodes_graph": 1, "nodes": {"a": {"op": "pattern", '
                               '"params": {"color": [NaN, 0, 0]}}}}'))
+
+
+def test_two_outputs_naming_one_file_are_refused():
+    write = {"op": "write", "inputs": {"image": "src"}, "params": {"path": "o.exr"}}
+    issues = issues_of(base(src=SRC, a=write, b=dict(write, params={"path": "./o.exr"})))
+    assert issues == ["/nodes/b/params/path: './o.exr' is also written by node 'a': one output "
+                      "would overwrite the other"]
+
+
+def test_an_output_over_an_input_is_refused(tmp_path):
+    plate = tmp_path / "plate.exr"
+    plate.write_bytes(b"")
+    data = base(src={"op": "read", "params": {"path": str(plate)}},
+                out={"op": "write", "inputs": {"image": "src"}, "params": {"path": "plate.exr"}})
+    g = Graph.from_dict(data, str(tmp_path / "g.json"))
+    assert [str(i) for i in g.validate()] == [
+        "/nodes/out/params/path: 'plate.exr' is the file node 'src' reads: writing it would "
+        "overwrite that input"]
+
+
+def test_missing_input_files_are_named_and_patterns_left_to_the_render(tmp_path):
+    from trinodes.engine.validate import missing_file_issues
+
+    (tmp_path / "here.exr").write_bytes(b"")
+    data = base(a={"op": "read", "params": {"path": "here.exr"}},
+                b={"op": "read", "params": {"path": "gone.exr"}},
+                c={"op": "read", "params": {"path": "plate.####.exr"}},
+                d={"op": "read_structure", "params": {"path": "/no/such/s.json"}},
+                e={"op": "cdl", "inputs": {"image": "a"}, "params": {"file": "grade.cc"}})
+    g = Graph.from_dict(data, str(tmp_path / "g.json"))
+    assert [str(i) for i in missing_file_issues(g)] == [
+        f"/nodes/b/params/path: file 'gone.exr' not found (in {tmp_path})",
+        "/nodes/d/params/path: file '/no/such/s.json' not found",
+        f"/nodes/e/params/file: file 'grade.cc' not found (in {tmp_path})"]
+
+
+def test_a_key_given_twice_is_refused_where_it_is():
+    text = ('{"trinodes_graph": 1, "nodes": {"src": {"op": "pattern"}, "a": {"op": "pattern", '
+            '"params": {"width": 4, "height": 2, "width": 8}}, "src": {"op": "pattern"}}}')
+    with pytest.raises(ValidationError) as info:
+        Graph.loads(text, "g.json")
+    assert [str(i) for i in info.value.issues] == [
+        "/nodes/src: key given twice (JSON would keep only the last value)",
+        "/nodes/a/params/width: key given twice (JSON would keep only the last value)"]

@@ -141,8 +141,9 @@ def test_structure_files_round_trip_and_check_the_working_space(tmp_path):
     g.add("save", "write_structure", inputs={"structure": "fit"}, path=str(path))
     result = g.render()
     assert result.written == [str(path)] and json.loads(path.read_text())["trinodes_structure"] == 1
-    g.add("load", "read_structure", path=str(path))
-    assert g.evaluate("load") == g.evaluate("fit")
+    again = base()           # a graph writing and reading one file is refused (test_validate)
+    again.add("load", "read_structure", path=str(path))
+    assert again.evaluate("load") == g.evaluate("fit")
     other = Graph(color={"config": "trinodes://rec709"})
     other.add("load", "read_structure", path=str(path))
     with pytest.raises(NodeError, match="working_space"):

@@ -147,9 +147,13 @@ class Graph:
     def loads(cls, text: str, source: str | None = None) -> "Graph":
         """Parse graph JSON text."""
         try:
-            data = json.loads(text, parse_constant=_reject_constant)
+            data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_Object)
         except (ValueError, RecursionError) as exc:
             raise ValidationError([Issue("/", f"not valid JSON: {exc}")], source) from None
+        duplicates = [Issue(where, "key given twice (JSON would keep only the last value)")
+                      for where in _duplicate_keys(data, "")]
+        if duplicates:
+            raise ValidationError(duplicates, source)
         return cls.from_dict(data, source)
 
     @classmethod
@@ -201,7 +205,7 @@ class Graph:
                 close = _close(name, g.nodes)
                 issues.append(Issue(f"--set {key}", f"no node named {name!r}{close}"))
                 continue
-            g.nodes[name].params[param] = value
+            g.nodes[name].params[param] = _as_declared(g.nodes[name].op, param, value)
         if issues:
             raise ValidationError(issues, self.path)
         return g
@@ -239,6 +243,45 @@ class Graph:
         result = self.render(targets=[node], **kwargs)
         outputs = result.outputs[node]
         return outputs[port] if port else next(iter(outputs.values()))
+
+
+#: Parameter types whose values are text: ``--set plate.part=1`` gives them the text ``"1"``.
+_TEXT_TYPES = ("string", "choice", "colorspace", "path")
+
+
+def _as_declared(op, param, value):
+    """An override parsed as JSON, turned back into its text for a text parameter."""
+    from . import registry
+
+    cls = registry.get(op)
+    declared = {p.name: p for p in cls.all_params()} if cls is not None else {}
+    if (param in declared and declared[param].type_name in _TEXT_TYPES
+            and isinstance(value, (bool, int, float))):
+        return json.dumps(value)
+    return value
+
+
+class _Object(dict):
+    """A parsed JSON object that remembers the keys it held twice (``json`` keeps the last)."""
+
+    def __init__(self, pairs):
+        super().__init__()
+        self.duplicates = []
+        for key, value in pairs:
+            if key in self:
+                self.duplicates.append(key)
+            self[key] = value
+
+
+def _duplicate_keys(value, where):
+    """JSON pointers of every key an object of ``value`` held twice, in document order."""
+    if isinstance(value, _Object):
+        yield from (f"{where}/{key}" for key in value.duplicates)
+        for key, item in value.items():
+            yield from _duplicate_keys(item, f"{where}/{key}")
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            yield from _duplicate_keys(item, f"{where}/{i}")
 
 
 def _reject_constant(name):

@@ -228,10 +228,16 @@ class ColorSpace(Param):
 
 @dataclass
 class FilePath(Param):
-    """A file path; relative paths resolve against the graph file's folder."""
+    """A file path; relative paths resolve against the graph file's folder.
+
+    ``must_exist``: a file the node reads (``trinodes validate`` and ``render`` report it missing
+    before any work). ``output``: a file the node writes (validation refuses two outputs, or an
+    output and an input, naming the same file).
+    """
 
     must_exist: bool = False
     optional: bool = False
+    output: bool = False
     type_name = "path"
 
     def check(self, value, where, ctx=None):

@@ -4,10 +4,13 @@ Graph validation
 
 Every problem of a graph is collected before any pixel is read, each with its location
 (``/nodes/cc/params/to``): unknown ops (with close matches), unknown, missing or ill-typed
-parameters, unknown colour spaces, missing inputs, dangling references, inputs of the wrong kind and
-cycles.
+parameters, unknown colour spaces, missing inputs, dangling references, inputs of the wrong kind,
+cycles, and two outputs (or an output and an input) naming the same file. Input files that do not
+exist are reported by :func:`missing_file_issues` (the command line checks them before a single
+render; a shot render leaves them to each frame, which may be skipped).
 
-Public API: :func:`validate_graph`, :func:`color_context_for`.
+Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`color_context_for`,
+:func:`build_dag`.
 """
 
 from __future__ import annotations
@@ -21,8 +24,9 @@ from ..errors import ColorError, Issue, TrinodesError
 from . import registry
 from .graph import parse_ref
 from .kinds import accepts
+from .params import FilePath
 
-__all__ = ["validate_graph", "color_context_for", "build_dag"]
+__all__ = ["validate_graph", "missing_file_issues", "color_context_for", "build_dag"]
 
 
 class _CheckContext:
@@ -68,7 +72,57 @@ def validate_graph(graph, ocio=None, context_vars=None):
     for name, nd in graph.nodes.items():
         issues += _node_issues(graph, name, nd, ctx)
     issues += _cycle_issues(graph)
+    issues += _file_clash_issues(graph)
     return issues, color
+
+
+# -- files -----------------------------------------------------------------------------------------
+
+def _file_params(graph):
+    """``(where, param, value, path)`` of every file path set on a known node of the graph."""
+    for name, nd in graph.nodes.items():
+        cls = registry.get(nd.op)
+        if cls is None:
+            continue
+        for param in cls.all_params():
+            value = nd.params.get(param.name, param.default)
+            if isinstance(param, FilePath) and isinstance(value, str) and value:
+                path = value if os.path.isabs(value) else os.path.join(graph.base_dir, value)
+                yield f"/nodes/{name}/params/{param.name}", param, value, \
+                    os.path.normcase(os.path.normpath(path))
+
+
+def _file_clash_issues(graph) -> list:
+    reads = {path: where for where, p, _, path in _file_params(graph) if p.must_exist}
+    writes, issues = {}, []
+    for where, param, value, path in _file_params(graph):
+        if not param.output:
+            continue
+        if path in writes:
+            issues.append(Issue(where, f"'{value}' is also written by {_node_of(writes[path])}: "
+                                       "one output would overwrite the other"))
+        elif path in reads:
+            issues.append(Issue(where, f"'{value}' is the file {_node_of(reads[path])} reads: "
+                                       "writing it would overwrite that input"))
+        writes.setdefault(path, where)
+    return issues
+
+
+def _node_of(where: str) -> str:
+    return f"node {where.split('/')[2]!r}"
+
+
+def missing_file_issues(graph) -> list:
+    """Issues for the input files of the graph (``read`` paths, structure and CDL files) that do
+    not exist. Paths holding a frame pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to
+    the render, which resolves them."""
+    issues = []
+    for where, param, value, path in _file_params(graph):
+        if param.must_exist and not any(c in value for c in "#@%$") \
+                and not os.path.isfile(path):
+            issues.append(Issue(where, f"file '{value}' not found"
+                                + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
+    return issues
 
 
 def _node_issues(graph, name, nd, ctx) -> list:

@@ -49,7 +49,8 @@ class Read(Node):
     category = "io"
     outputs = (Output("image", IMAGE),)
     params = (
-        FilePath("path", REQUIRED, doc="Image file; relative to the graph file's folder."),
+        FilePath("path", REQUIRED, must_exist=True,
+                 doc="Image file; relative to the graph file's folder."),
         ColorSpace("colorspace", "auto", allow=("auto",), doc="Colour space of the file."),
         String("part", "", doc="Part (subimage) of a multi-part EXR: index or name."),
     )
@@ -94,7 +95,8 @@ class Write(Node):
     inputs = (Input("image", IMAGE),)
     outputs = ()
     params = (
-        FilePath("path", REQUIRED, doc="Output file; relative to the graph file's folder."),
+        FilePath("path", REQUIRED, output=True,
+                 doc="Output file; relative to the graph file's folder."),
         ColorSpace("colorspace", None, optional=True, doc="Colour space of the file (default: "
                    "the working space for half/float files, sRGB for integer files)."),
         Choice("bit_depth", "auto", choices=("auto", "uint8", "uint16", "half", "float"),

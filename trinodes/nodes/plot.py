@@ -41,7 +41,8 @@ class PlotCloud(Node):
     )
     outputs = ()
     params = (
-        FilePath("path", REQUIRED, doc="Output .png file; relative to the graph's folder."),
+        FilePath("path", REQUIRED, output=True,
+                 doc="Output .png file; relative to the graph's folder."),
         Int("width", 1600, min=16, max=16384, doc="Width in pixels."),
         Int("height", 0, min=0, max=16384,
             doc="Height in pixels; 0: half the width, or 15/16 of it with a target."),

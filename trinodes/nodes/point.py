@@ -203,8 +203,8 @@ class CDL(TransformNode):
         Vector("power", [1.0, 1.0, 1.0], min=1e-6, doc="Per-channel power, > 0."),
         Float("saturation", 1.0, min=0.0, max=100.0, doc="ASC saturation (Rec.709 luma)."),
         Choice("clamp", "none", choices=tuple(CDL_STYLES), doc="none, or asc: clamp to [0, 1]."),
-        FilePath("file", None, optional=True, doc=".cc/.ccc/.cdl file with the values (relative "
-                 "to the graph's folder)."),
+        FilePath("file", None, optional=True, must_exist=True, doc=".cc/.ccc/.cdl file with the "
+                 "values (relative to the graph's folder)."),
         String("cccid", "", doc="Id (or index) of the correction in a .ccc/.cdl file."),
     )
 

@@ -263,7 +263,8 @@ class ReadStructure(Node):
     op = "read_structure"
     category = "structure"
     outputs = (Output("structure", STRUCTURE),)
-    params = (FilePath("path", REQUIRED, doc="Structure file; relative to the graph's folder."),)
+    params = (FilePath("path", REQUIRED, must_exist=True,
+                       doc="Structure file; relative to the graph's folder."),)
 
     def key_extra(self, p, ctx):
         return file_identity(ctx.path(p.path))
@@ -285,7 +286,8 @@ class WriteStructure(Node):
     sink = True
     inputs = (Input("structure", STRUCTURE),)
     outputs = ()
-    params = (FilePath("path", REQUIRED, doc="Output .json file; relative to the graph's folder."),)
+    params = (FilePath("path", REQUIRED, output=True,
+                       doc="Output .json file; relative to the graph's folder."),)
 
     def compute(self, inputs, p, ctx):
         path = ctx.path(p.path)
