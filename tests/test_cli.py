@@ -145,6 +145,8 @@ def test_render_quality_preview_bakes_structure_chains(tmp_path, capsys):
     (["--quality", "draft"], "--quality"),
     (["--quality", "preview", "--preview-size", "1"], "--preview-size"),
     (["--quality", "preview", "--preview-shaper", "gamma"], "--preview-shaper"),
+    (["--preview-size", "17"], "--preview-size"),                 # exact quality: no LUT
+    (["--preview-shaper", "log"], "--preview-shaper"),
 ])
 def test_render_quality_flags_are_validated(graph_path, capsys, flags, field):
     assert main(["render", str(graph_path), *flags]) == 2
@@ -185,3 +187,34 @@ def test_set_gives_text_parameters_their_text(graph_path, capsys):
     params = {n: nd.params for n, nd in g.with_overrides(over).nodes.items()}
     assert params["plate"]["part"] == "1" and params["cdl"]["cccid"] == "3"
     assert params["src"]["width"] == 4
+
+
+def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_temporary_file(tmp_path):
+    import signal
+    import time
+
+    graph = {"trinodes_graph": 1, "nodes": {
+        "src": {"op": "pattern", "params": {"width": 64, "height": 64}},
+        "slow": {"op": "test_sleep", "inputs": {"image": "src"}, "params": {"seconds": 30}},
+        "out": {"op": "write", "inputs": {"image": "slow"}, "params": {"path": "out.exr"}}}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(graph))
+    nodes = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sequence")
+    code = (f"import sys; sys.path.insert(0, {nodes!r}); import slow_node; "
+            f"from trinodes.cli import main; sys.exit(main(['render', {str(path)!r}]))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    time.sleep(5)                                            # imports done, sleeping
+    start = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert time.monotonic() - start < 20                     # not after the 30 s sleep
+    assert "trinodes: interrupted" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]
+
+
+def test_bake_makes_the_output_folder(tmp_path, capsys):
+    out = tmp_path / "luts" / "show" / "look.clf"
+    graph = os.path.join(os.path.dirname(__file__), os.pardir, "graphs", "rotate_hue.json")
+    assert main(["bake", graph, "--from", "recolor", "--to", "gamut", "-o", str(out)]) == 0
+    assert out.is_file()

@@ -283,8 +283,12 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
     executor, values, space, warnings = _section_values(graph, chain, color, input_space)
     chosen = _pick_shaper(color, space, fmt, ext, shaper)
     transform, out_space, chosen = bake_chain(executor, chain, space, size, chosen, values)
-    with atomic_path(str(path)) as tmp:
-        fmt.write(transform, chosen, size, shaper_size, tmp)
+    try:
+        with atomic_path(str(path)) as tmp:
+            fmt.write(transform, chosen, size, shaper_size, tmp)
+    except OSError as exc:
+        raise ValidationError([Issue("-o", f"cannot write {path}: {exc.strerror or exc}")]) \
+            from None
     return BakeResult(str(path), fmt.name, int(size), chosen.name, (chosen.lo, chosen.hi), chain,
                       space, out_space, list(warnings) + list(executor._result.warnings))
 

@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import traceback
 
 from .errors import TrinodesError, ValidationError
@@ -114,7 +116,8 @@ def cmd_render(args) -> int:
                          ("streamed", result.streamed), ("outputs up to date", result.up_to_date)):
         if names:
             parts.append(f"{len(names)} {label}")
-    progress.finish(", ".join(parts) + f"; {len(result.written)} files written,")
+    n = len(result.written)
+    progress.finish(", ".join(parts) + f"; {n} file{'' if n == 1 else 's'} written,")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.verbose:
@@ -276,8 +279,9 @@ def _render_flags(parser):
                         help="preview LUT lattice points per axis (default 33)")
     parser.add_argument("--preview-shaper", default="auto", metavar="NAME",
                         help="preview LUT input shaper: auto (default), log, acescct, linear")
-    parser.add_argument("--quiet", action="store_true", help="print nothing on success")
-    parser.add_argument("--verbose", action="store_true", help="print per-node timings")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("--quiet", action="store_true", help="print nothing on success")
+    talk.add_argument("--verbose", action="store_true", help="print per-node timings")
     parser.add_argument("--frames", metavar="RANGE", help="render these frames of a sequence "
                         "graph: 1001-1100, 1001-1100x2, 1,5,10-20")
     parser.add_argument("--workers", metavar="N", type=positive_int, help="frames rendered at "
@@ -310,6 +314,9 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     run = COMMANDS[args.command][2]
+    # a render farm cancels with SIGTERM: unwind as for Ctrl-C (temporary files removed)
+    previous = signal.signal(signal.SIGTERM, _interrupt) \
+        if threading.current_thread() is threading.main_thread() else None
     try:
         return run(args)
     except ValidationError as exc:
@@ -325,9 +332,9 @@ def main(argv=None) -> int:
         if args.debug:
             traceback.print_exc()
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("trinodes: interrupted", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, _Terminated) else 130
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")
         return EXIT_OK
@@ -337,6 +344,17 @@ def main(argv=None) -> int:
         if args.debug:
             traceback.print_exc()
         return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread (exit status 128 + 15)."""
+
+
+def _interrupt(signum, frame):
+    raise _Terminated
 
 
 if __name__ == "__main__":

@@ -140,9 +140,12 @@ def test_an_output_over_an_input_is_refused(tmp_path):
 
 
 def test_missing_input_files_are_named_and_patterns_left_to_the_render(tmp_path):
+    import numpy as np
+    from image_files import write_image
+
     from trinodes.engine.validate import missing_file_issues
 
-    (tmp_path / "here.exr").write_bytes(b"")
+    write_image(tmp_path / "here.exr", np.zeros((2, 2, 3)))
     data = base(a={"op": "read", "params": {"path": "here.exr"}},
                 b={"op": "read", "params": {"path": "gone.exr"}},
                 c={"op": "read", "params": {"path": "plate.####.exr"}},
@@ -163,3 +166,25 @@ def test_a_key_given_twice_is_refused_where_it_is():
     assert [str(i) for i in info.value.issues] == [
         "/nodes/src: key given twice (JSON would keep only the last value)",
         "/nodes/a/params/width: key given twice (JSON would keep only the last value)"]
+
+
+def test_an_input_image_that_does_not_read_is_named(tmp_path):
+    from trinodes.engine.validate import missing_file_issues
+
+    (tmp_path / "bad.exr").write_bytes(b"not an image")
+    data = base(a={"op": "read", "params": {"path": "bad.exr"}})
+    issues = [str(i) for i in missing_file_issues(Graph.from_dict(data, str(tmp_path / "g.json")))]
+    assert len(issues) == 1 and issues[0].startswith("/nodes/a/params/path: ")
+    assert "bad.exr: cannot read image" in issues[0]
+
+
+@pytest.mark.parametrize("params, where, words", [
+    ({"path": "o.png", "bit_depth": "half"}, "bit_depth", "PNG cannot store half"),
+    ({"path": "o.xyz"}, "path", "cannot write '.xyz' files"),
+    ({"path": "o.png", "compression": "zip"}, "compression", "takes no compression"),
+])
+def test_write_settings_a_file_cannot_hold_are_refused_before_rendering(params, where, words):
+    issues = issues_of(base(src=SRC, out={"op": "write", "inputs": {"image": "src"},
+                                          "params": params}))
+    assert len(issues) == 1 and issues[0].startswith(f"/nodes/out/params/{where}: ")
+    assert words in issues[0]

@@ -29,6 +29,9 @@ def temp_name(path: str) -> str:
 def atomic_path(path: str):
     """Yield a temporary path to write; on success it replaces ``path``, on error it is removed.
 
+    Missing folders of ``path`` are made first (like ``mkdir -p``); an ``OSError`` says when
+    they cannot be.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -38,6 +41,7 @@ def atomic_path(path: str):
     >>> target.read_text()
     'done'
     """
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tmp = temp_name(path)
     try:
         yield tmp

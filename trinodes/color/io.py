@@ -6,8 +6,8 @@ Reading and writing image files with OpenImageIO, colour converted with OpenColo
 :class:`~trinodes.color.config.ColorContext`.
 
 Public API: :func:`read_image`, :func:`read_data_image`, :func:`write_image`,
-:class:`StripReader`, :class:`StripWriter`, :func:`open_strips`, :class:`FileFormat`,
-:data:`FORMATS`.
+:class:`StripReader`, :class:`StripWriter`, :func:`open_strips`, :func:`probe_image`,
+:func:`check_output`, :class:`FileFormat`, :data:`FORMATS`.
 
 Reading
 -------
@@ -79,6 +79,8 @@ __all__ = [
     "StripReader",
     "StripWriter",
     "open_strips",
+    "probe_image",
+    "check_output",
 ]
 
 _BIT_DEPTHS = {"uint8": oiio.UINT8, "uint16": oiio.UINT16, "half": oiio.HALF, "float": oiio.FLOAT}
@@ -342,6 +344,26 @@ def _open_input(path, part):
     return inp, subimage, spec
 
 
+def probe_image(path, part=None) -> tuple:
+    """Open an image file's header (no pixels): ``(width, height, channels)``.
+
+    Raises
+    ------
+    ImageIOError
+        Missing or unreadable file (not an image, a corrupt header), unknown part, deep image.
+
+    Examples
+    --------
+    >>> probe_image(os.path.join(os.path.dirname(__file__), "nope.exr"))
+    Traceback (most recent call last):
+    ...
+    trinodes.errors.ImageIOError: ...nope.exr: no such image file
+    """
+    inp, _, spec = _open_input(os.fspath(path), part)
+    inp.close()
+    return spec.width, spec.height, spec.nchannels
+
+
 class StripReader:
     """Read an image file whole or in strips of rows, decoded as :func:`read_image` does.
 
@@ -552,6 +574,33 @@ def _check_compression(path, fmt, compression):
     if str(compression).split(":")[0].lower() not in fmt.compressions:
         raise ImageIOError(f"{path}: unknown {fmt.name} compression {compression!r} "
                            f"(one of {', '.join(fmt.compressions)})")
+
+
+def check_output(path, bit_depth=None, compression=None) -> dict:
+    """Check that ``path`` can be written with ``bit_depth`` and ``compression`` (before any
+    pixel is computed): returns ``{}``, or ``{field: message}`` for ``path``, ``bit_depth`` and
+    ``compression``.
+
+    Examples
+    --------
+    >>> check_output("out.png", "half")
+    {'bit_depth': 'PNG cannot store half (supported: uint8, uint16)'}
+    >>> check_output("out.exr", "half", "dwaa:45")
+    {}
+    """
+    path = os.fspath(path)
+    try:
+        fmt = _file_format(path)
+    except ImageIOError as exc:
+        return {"path": str(exc).removeprefix(f"{path}: ")}
+    issues = {}
+    for field, check in (("bit_depth", lambda: _bit_depth(path, fmt, bit_depth)),
+                         ("compression", lambda: _check_compression(path, fmt, compression))):
+        try:
+            check()
+        except ImageIOError as exc:
+            issues[field] = str(exc).removeprefix(f"{path}: ")
+    return issues
 
 
 def _default_space(ctx, bit_depth, source) -> str:

@@ -145,6 +145,11 @@ class Node:
         """Cross-parameter checks beyond each parameter's own type (issues, not exceptions)."""
         return []
 
+    def check_files(self, params: dict, where: str, base_dir: str) -> list:
+        """Checks of the node's existing input files beyond their existence (say, that an image
+        file's header reads); run by ``trinodes validate`` and ``render``, not by every render."""
+        return []
+
     def key_extra(self, params, ctx) -> str:
         """Extra content-key material (a read node adds its file's size and time)."""
         return ""

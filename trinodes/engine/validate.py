@@ -114,14 +114,21 @@ def _node_of(where: str) -> str:
 
 def missing_file_issues(graph) -> list:
     """Issues for the input files of the graph (``read`` paths, structure and CDL files) that do
-    not exist. Paths holding a frame pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to
-    the render, which resolves them."""
-    issues = []
+    not exist, or that their node's :meth:`~trinodes.engine.node.Node.check_files` finds unreadable
+    (an image whose header does not read). Paths holding a frame pattern or a variable (``#``,
+    ``@``, ``%``, ``$``) are left to the render, which resolves them."""
+    issues, missing = [], set()
     for where, param, value, path in _file_params(graph):
         if param.must_exist and not any(c in value for c in "#@%$") \
                 and not os.path.isfile(path):
             issues.append(Issue(where, f"file '{value}' not found"
                                 + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
+            missing.add(where.split("/")[2])
+    for name, nd in graph.nodes.items():
+        cls = registry.get(nd.op)
+        if cls is not None and name not in missing:
+            issues += cls().check_files(_resolved_params(cls, nd), f"/nodes/{name}",
+                                        graph.base_dir)
     return issues
 
 

@@ -16,6 +16,7 @@ import json
 import os
 
 from ..engine import IMAGE, REQUIRED, Choice, ColorSpace, FilePath, Input, Node, Output, String, register
+from ..engine.params import Params
 
 __all__ = ["Read", "Write", "file_identity", "frame_file"]
 
@@ -67,6 +68,19 @@ class Read(Node):
     def _part(p):
         return int(p.part) if p.part.isdigit() else (p.part or None)
 
+    def check_files(self, params, where, base_dir):
+        from ..color.io import probe_image
+        from ..errors import ImageIOError, Issue
+
+        path = params["path"]
+        if any(c in path for c in "#@%$"):
+            return []                                  # a frame pattern: each frame's render
+        try:
+            probe_image(os.path.join(base_dir, path), self._part(Params(params)))
+        except ImageIOError as exc:
+            return [Issue(f"{where}/params/path", str(exc))]
+        return []
+
     def compute(self, inputs, p, ctx):
         from ..color.io import read_image
 
@@ -103,6 +117,14 @@ class Write(Node):
                doc="auto: uint8 for PNG/JPEG, uint16 for TIFF/DPX, half for EXR."),
         String("compression", "", doc="EXR/TIFF compression (e.g. zip, piz, dwaa:45, lzw)."),
     )
+
+    def check(self, params, where, ctx):
+        from ..color.io import check_output
+        from ..errors import Issue
+
+        bit_depth = None if params["bit_depth"] == "auto" else params["bit_depth"]
+        problems = check_output(params["path"], bit_depth, params["compression"] or None)
+        return [Issue(f"{where}/params/{field}", message) for field, message in problems.items()]
 
     @staticmethod
     def _metadata(ctx) -> dict:

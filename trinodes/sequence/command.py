@@ -60,6 +60,11 @@ def quality_options(args) -> dict:
     if args.preview_shaper != "auto" and args.preview_shaper not in SHAPERS:
         issues.append(Issue("--preview-shaper", f"unknown shaper {args.preview_shaper!r} (known: "
                                                 f"auto, {', '.join(sorted(SHAPERS))})"))
+    if args.quality == "exact":
+        for flag, value, default in (("--preview-size", args.preview_size, 33),
+                                     ("--preview-shaper", args.preview_shaper, "auto")):
+            if value != default:
+                issues.append(Issue(flag, "applies to --quality preview only"))
     if issues:
         raise ValidationError(issues)
     if args.quality == "exact":
@@ -98,6 +103,10 @@ def render_shot(args, graph, context_vars: dict) -> int:
     return EXIT_SKIPPED_FRAMES if shot.skipped else 0
 
 
+def _files(n: int) -> str:
+    return f"{n} file{'' if n == 1 else 's'}"
+
+
 def report(shot, progress, quiet=False, verbose=False, where="", stream=None) -> None:
     """Print a shot render's summary, warnings, timings, skipped frames and files written."""
     err = stream or sys.stderr
@@ -105,7 +114,7 @@ def report(shot, progress, quiet=False, verbose=False, where="", stream=None) ->
     skipped = f", {len(shot.skipped)} skipped" if shot.skipped else ""
     progress.finish(f"{len(shot.rendered)} of {len(shot.frames)} frames{skipped} on {where} "
                     f"({shot.fps:.2f} frames/s; {shot.evaluated} nodes, {cached} from cache); "
-                    f"{len(shot.written) + len(shot.prepared)} files written,")
+                    f"{_files(len(shot.written) + len(shot.prepared))} written,")
     for warning in shot.warnings:
         print(f"warning: {warning}", file=err)
     if verbose:
