@@ -1,7 +1,12 @@
-"""Writing and reading the small image files tests feed to ``read`` nodes (through OIIO)."""
+"""Writing and reading the small image files tests feed to ``read`` nodes (through OIIO).
+
+Public API: :func:`write_image`, :func:`read_image`.
+"""
 
 import numpy as np
 import OpenImageIO as oiio
+
+__all__ = ["write_image", "read_image"]
 
 
 def write_image(path, pixels, channels=None, fmt=oiio.FLOAT):

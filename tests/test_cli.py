@@ -183,10 +183,12 @@ def test_set_gives_text_parameters_their_text(graph_path, capsys):
     g = Graph.load(graph_path)
     g.add("cdl", "cdl", inputs={"image": "src"})
     g.add("plate", "read", path="plate.exr")
-    over = dict([parse_set("plate.part=1"), parse_set("cdl.cccid=3"), parse_set("src.width=4")])
+    over = dict(parse_set(s) for s in ("plate.part=1", "cdl.cccid=1.50", "src.width=4",
+                                       "cdl.saturation=1e0"))
     params = {n: nd.params for n, nd in g.with_overrides(over).nodes.items()}
-    assert params["plate"]["part"] == "1" and params["cdl"]["cccid"] == "3"
-    assert params["src"]["width"] == 4
+    assert params["plate"]["part"] == "1" and params["cdl"]["cccid"] == "1.50"
+    assert params["src"]["width"] == 4 and type(params["src"]["width"]) is int
+    assert params["cdl"]["saturation"] == 1.0 and type(params["cdl"]["saturation"]) is float
 
 
 def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_temporary_file(tmp_path):
@@ -218,3 +220,13 @@ def test_bake_makes_the_output_folder(tmp_path, capsys):
     graph = os.path.join(os.path.dirname(__file__), os.pardir, "graphs", "rotate_hue.json")
     assert main(["bake", graph, "--from", "recolor", "--to", "gamut", "-o", str(out)]) == 0
     assert out.is_file()
+
+
+def test_render_checks_only_the_files_it_reads(tmp_path, capsys):
+    graph = {"trinodes_graph": 1, "nodes": dict(GRAPH["nodes"], spare={
+        "op": "read", "params": {"path": "not-used.exr"}})}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(graph))
+    assert main(["render", str(path), "--quiet"]) == 0       # no sink needs "spare"
+    assert main(["validate", str(path)]) == 2                # but the file is named broken
+    assert "/nodes/spare/params/path: file 'not-used.exr' not found" in capsys.readouterr().err

@@ -66,10 +66,10 @@ def _load(args):
 
 
 # -- commands ----------------------------------------------------------------------------------
-def _check_files(graph) -> None:
+def _check_files(graph, names=None) -> None:
     from .engine.validate import missing_file_issues
 
-    issues = missing_file_issues(graph)
+    issues = missing_file_issues(graph, names)
     if issues:
         raise ValidationError(issues, graph.path)
 
@@ -87,8 +87,7 @@ def _check_renders_something(graph) -> None:
 def cmd_validate(args) -> int:
     graph = _load(args)
     graph.check(ocio=args.ocio, context_vars=_context_vars(args))
-    if getattr(args, "frames", None) is None:
-        _check_files(graph)
+    _check_files(graph)
     print(f"{args.graph}: valid ({len(graph.nodes)} nodes)")
     return EXIT_OK
 
@@ -97,6 +96,7 @@ def cmd_render(args) -> int:
     from .progress import Progress
 
     graph = _load(args)
+    _check_renders_something(graph)
     if args.frames is not None or args.scheduler or args.workers or args.skip_bad_frames:
         from .sequence.command import render_shot
 
@@ -104,9 +104,10 @@ def cmd_render(args) -> int:
     from .sequence.command import quality_options
 
     options = quality_options(args)
+    from .engine.validate import render_nodes
+
     graph.check(ocio=args.ocio, context_vars=_context_vars(args))
-    _check_files(graph)
-    _check_renders_something(graph)
+    _check_files(graph, render_nodes(graph))
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
                           disk_cache=args.cache, **options)
@@ -144,14 +145,27 @@ def cmd_nodes(args) -> int:
     for cls in classes:
         d = cls.describe()
         print(f"{d['op']}  [{d['category']}]")
-        print(f"    {d['doc'].splitlines()[0] if d['doc'] else ''}")
+        print(f"    {_summary(d['doc'])}")
         ins = ", ".join(f"{p['name']}:{p['kind']}{'?' if p['optional'] else ''}" for p in d["inputs"])
         outs = ", ".join(f"{p['name']}:{p['kind']}" for p in d["outputs"])
         print(f"    inputs: {ins or '-'}    outputs: {outs or '-'}")
         for p in d["params"]:
             default = "required" if p["required"] else f"default {json.dumps(p.get('default'), default=repr)}"
-            print(f"    - {p['name']} ({p['type']}, {default}): {p['doc']}")
+            choices = f" One of: {', '.join(p['choices'])}." if p.get("choices") else ""
+            print(f"    - {p['name']} ({p['type']}, {default}): {_plain(p['doc'])}{choices}")
     return EXIT_OK
+
+
+def _plain(text: str) -> str:
+    """Docstring text for a terminal: reST literals shown bare."""
+    return text.replace("``", "")
+
+
+def _summary(doc: str) -> str:
+    """The first sentence of a docstring's first paragraph, on one line."""
+    paragraph = " ".join(doc.strip().split("\n\n")[0].split()) if doc else ""
+    end = paragraph.find(". ")
+    return _plain(paragraph if end < 0 else paragraph[:end + 1])
 
 
 def _rgb(text: str) -> list:
@@ -272,9 +286,9 @@ def _render_flags(parser):
 
     parser.add_argument("--cache", metavar="DIR", help="disk cache folder: re-rendering an "
                         "unchanged graph skips outputs that are still as written")
-    parser.add_argument("--quality", default="exact", help="exact (default) or preview: chains "
-                        "holding structure nodes baked into a shaper + 3-D LUT, for interactive "
-                        "use")
+    parser.add_argument("--quality", default="exact", help="exact (default) or preview, for "
+                        "interactive use: chains holding structure nodes baked into a shaper + "
+                        "3-D LUT, chains of OCIO transforms fused with OCIO's fast log/pow")
     parser.add_argument("--preview-size", type=int, default=33, metavar="N",
                         help="preview LUT lattice points per axis (default 33)")
     parser.add_argument("--preview-shaper", default="auto", metavar="NAME",

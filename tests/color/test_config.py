@@ -342,3 +342,33 @@ def test_a_cached_config_follows_the_environment_it_reads(monkeypatch):
     assert a.context.resolveStringVar("$SHOT") == "sh010"
     assert b.context.resolveStringVar("$SHOT") == "sh020"
     assert a.cache_id != b.cache_id
+
+
+def test_a_config_without_an_environment_section_follows_the_variables_it_uses(tmp_path,
+                                                                               monkeypatch):
+    # no `environment:` section: OCIO reads every variable, here $GRADE in a LUT's file name
+    text = (SHIPPED / "trinodes-shot.ocio").read_text()
+    text = text.replace("environment:\n  SHOT: neutral\n", "").replace("$SHOT", "$GRADE")
+    text = text.replace("search_path: luts", f"search_path: {SHIPPED / 'luts'}")
+    path = tmp_path / "grade.ocio"
+    path.write_text(text)
+    monkeypatch.setenv("GRADE", "neutral")
+    neutral = ColorContext.from_sources(cli=str(path), env={})
+    monkeypatch.setenv("GRADE", "warm")
+    warm = ColorContext.from_sources(cli=str(path), env={})
+    assert neutral.cache_id != warm.cache_id
+    rgb = np.array([[0.3, 0.3, 0.3]], np.float32)
+    look = {"look": "Shot Grade"}
+    a = neutral.apply(neutral.processor("scene_linear", "scene_linear", **look), rgb)
+    b = warm.apply(warm.processor("scene_linear", "scene_linear", **look), rgb)
+    np.testing.assert_allclose(a, rgb, atol=1e-6)
+    assert not np.allclose(b, rgb, atol=1e-3)
+
+
+def test_transforms_that_print_alike_get_their_own_processors():
+    # OCIO's processor cache would key both on the printed (6-digit) transform
+    ctx = ColorContext.from_sources(env={})
+    a, b = (ctx.transform_processor(ocio.ExposureContrastTransform(exposure=e))
+            for e in (10.123451, 10.123459))
+    rgb = np.array([[1.0, 1.0, 1.0]], np.float32)
+    assert ctx.apply(a, rgb)[0, 0] != ctx.apply(b, rgb)[0, 0]

@@ -21,7 +21,8 @@ def test_round_trip_to_dict_and_file(tmp_path):
 
 
 def test_parse_set_values():
-    assert parse_set("fit.k=4") == ("fit.k", 4)
+    key, value = parse_set("fit.k=4")            # a number keeps its text for text parameters
+    assert key == "fit.k" and value == "4" and value.value == 4
     assert parse_set("cdl.slope=[1,1,1.1]") == ("cdl.slope", [1, 1, 1.1])
     assert parse_set("src.path=a b.exr") == ("src.path", "a b.exr")
     with pytest.raises(ValidationError):

@@ -1,5 +1,5 @@
 """Colour nodes never change their input image in place (inputs are shared with the cache), and
-their output never shares memory with their input."""
+their output (when they change the image) does not share memory with their input."""
 
 import numpy as np
 import OpenImageIO as oiio

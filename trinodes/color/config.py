@@ -30,7 +30,9 @@ from __future__ import annotations
 import copy
 import difflib
 import os
+import re
 import threading
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -154,10 +156,13 @@ _LOADERS = (("ocio://", _load_builtin), (_SHIPPED_SCHEME, _load_shipped), ("", _
 
 
 #: Loaded, validated configs by :func:`_config_key`: each is read once per process (configs are
-#: never changed once loaded), and its cache ids by context, as computing one takes milliseconds.
+#: never changed once loaded), again when its file or an environment variable it reads changes.
 _LOADED = {}
-_CACHE_IDS = {}
-_LOADED_LOCK = threading.Lock()
+#: Per loaded config: the environment variables it reads and its cache ids by context (computing
+#: one takes milliseconds). Weak keys: a config no longer used takes its entry with it.
+_INFO = weakref.WeakKeyDictionary()
+_LOADED_LOCK = threading.RLock()
+_VARIABLE = re.compile(r"\$\{?([A-Za-z_][A-Za-z0-9_]*)")
 
 
 def _config_key(value: str):
@@ -172,9 +177,21 @@ def _config_key(value: str):
     return (value, os.path.abspath(path), st.st_mtime_ns, st.st_size)
 
 
+def _info(config) -> dict:
+    """``{"names": environment variables the config reads, "ids": memo}``, made once a config:
+    the ones it declares and every ``$NAME`` its text uses (search paths, LUT file names)."""
+    with _LOADED_LOCK:
+        info = _INFO.get(config)
+        if info is None:
+            names = set(config.getEnvironmentVarNames())
+            names.update(_VARIABLE.findall(config.serialize()))
+            info = _INFO[config] = {"names": tuple(sorted(names)), "ids": {}}
+        return info
+
+
 def _env_key(config) -> tuple:
-    """The environment variables the config reads (its current context is made from them)."""
-    return tuple((n, os.environ.get(n)) for n in config.getEnvironmentVarNames())
+    """The values (``None`` when unset) of the environment variables the config reads."""
+    return tuple((n, os.environ.get(n)) for n in _info(config)["names"])
 
 
 def _load_config(value: str, source: str):
@@ -190,6 +207,9 @@ def _load_config(value: str, source: str):
     except Exception as exc:
         raise ColorError(f"{source}: OCIO config '{value}' is invalid: "
                          f"{_first_line(exc)}") from exc
+    # OCIO's processor cache keys on a transform's printed form, rounded to 6 digits: two
+    # exposures of 10.123451 and 10.123459 stops would share a processor. ColorContext caches.
+    config.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
     if key is not None:
         with _LOADED_LOCK:
             _LOADED[key] = (config, resolved, _env_key(config))
@@ -198,18 +218,15 @@ def _load_config(value: str, source: str):
 
 def _cache_id(config, context, explicit: str) -> str:
     """OCIO's cache id of ``config`` in ``context``, plus the explicit context variables and the
-    environment variables the config declares (OCIO's id leaves out values taken from the
+    environment variables the config reads (OCIO's id leaves out values taken from the
     environment: a ``$SHOT`` LUT path would otherwise keep its id when ``$SHOT`` changes)."""
     env = _env_key(config)
-    loaded = any(entry[0] is config for entry in _LOADED.values())
-    key = (id(config), explicit, env)
-    if loaded and key in _CACHE_IDS:
-        return _CACHE_IDS[key]
-    cache_id = (config.getCacheID(context) + explicit
-                + "".join(f"|${name}={value}" for name, value in env if value is not None))
-    if loaded:
-        _CACHE_IDS[key] = cache_id
-    return cache_id
+    memo = _info(config)["ids"]
+    with _LOADED_LOCK:
+        if (explicit, env) not in memo:
+            memo[(explicit, env)] = (config.getCacheID(context) + explicit + "".join(
+                f"|${name}={value}" for name, value in env if value is not None))
+        return memo[(explicit, env)]
 
 
 def _graph_config(graph):

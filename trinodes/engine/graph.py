@@ -13,7 +13,7 @@ An input names another node (its first output) or ``node.output``. Extra top-lev
 are kept.
 
 Public API: :class:`Graph`, :class:`NodeDef`, :data:`FORMAT_VERSION`, :func:`parse_ref`,
-:func:`parse_set`.
+:func:`parse_set`, :class:`SetText`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 from ..errors import Issue, ValidationError
 
-__all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set"]
+__all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set", "SetText"]
 
 FORMAT_VERSION = 1
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
@@ -59,13 +59,25 @@ def parse_ref(ref: str) -> tuple:
     return node, (port or None)
 
 
+class SetText(str):
+    """The text of a ``--set`` value, holding what it parses to as JSON (``.value``): a text
+    parameter takes the text as typed (``part=1.50`` stays ``"1.50"``), any other the JSON value."""
+
+    value = None
+
+
 def parse_set(text: str) -> tuple:
     """Parse a ``--set NODE.PARAM=VALUE`` argument: JSON when it parses, else the string.
+
+    The value is a :class:`SetText` (a ``str``) when it parsed to a number or ``true``/``false``:
+    :meth:`Graph.with_overrides` gives a text parameter that text.
 
     Examples
     --------
     >>> parse_set("fit.k=4"), parse_set("src.path=plate.exr"), parse_set("cdl.slope=[1,1,1.1]")
-    (('fit.k', 4), ('src.path', 'plate.exr'), ('cdl.slope', [1, 1, 1.1]))
+    (('fit.k', '4'), ('src.path', 'plate.exr'), ('cdl.slope', [1, 1, 1.1]))
+    >>> parse_set("fit.k=4")[1].value
+    4
     """
     key, sep, raw = text.partition("=")
     if not sep or "." not in key:
@@ -74,6 +86,10 @@ def parse_set(text: str) -> tuple:
         value = json.loads(raw)
     except ValueError:
         value = raw
+    if isinstance(value, (bool, int, float)):
+        text_value = SetText(raw.strip())
+        text_value.value = value
+        return key.strip(), text_value
     return key.strip(), value
 
 
@@ -250,15 +266,16 @@ _TEXT_TYPES = ("string", "choice", "colorspace", "path")
 
 
 def _as_declared(op, param, value):
-    """An override parsed as JSON, turned back into its text for a text parameter."""
+    """A :class:`SetText` override as its text for a text parameter, else its JSON value."""
     from . import registry
 
+    if not isinstance(value, SetText):
+        return value
     cls = registry.get(op)
     declared = {p.name: p for p in cls.all_params()} if cls is not None else {}
-    if (param in declared and declared[param].type_name in _TEXT_TYPES
-            and isinstance(value, (bool, int, float))):
-        return json.dumps(value)
-    return value
+    if param in declared and declared[param].type_name in _TEXT_TYPES:
+        return str(value)
+    return value.value
 
 
 class _Object(dict):

@@ -221,7 +221,10 @@ class ColorNode(Node):
 
     def apply(self, rgb: np.ndarray, p, inputs: dict, ctx, state=None) -> np.ndarray:
         """Map unpremultiplied colour ``(..., 3)`` to new colour; by default, apply the processor
-        :meth:`prepare` made from :meth:`transform`."""
+        :meth:`prepare` made from :meth:`transform`.
+
+        Return a new array: ``rgb`` may be a view of an image the cache and other nodes share, so
+        it must never be changed in place (``rgb *= g`` would change them all)."""
         if state is None:
             raise NotImplementedError(f"{type(self).__name__} defines neither apply nor transform")
         return ctx.color.apply(state, rgb)

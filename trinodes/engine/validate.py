@@ -9,8 +9,8 @@ cycles, and two outputs (or an output and an input) naming the same file. Input 
 exist are reported by :func:`missing_file_issues` (the command line checks them before a single
 render; a shot render leaves them to each frame, which may be skipped).
 
-Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`color_context_for`,
-:func:`build_dag`.
+Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`render_nodes`,
+:func:`color_context_for`, :func:`build_dag`.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from .graph import parse_ref
 from .kinds import accepts
 from .params import FilePath
 
-__all__ = ["validate_graph", "missing_file_issues", "color_context_for", "build_dag"]
+__all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
+           "build_dag"]
 
 
 class _CheckContext:
@@ -78,55 +79,61 @@ def validate_graph(graph, ocio=None, context_vars=None):
 
 # -- files -----------------------------------------------------------------------------------------
 
-def _file_params(graph):
-    """``(where, param, value, path)`` of every file path set on a known node of the graph."""
+def _file_params(graph, names=None):
+    """``(node, where, param, value, path)`` of every file path set on a known node of the graph
+    (or of the nodes ``names``)."""
     for name, nd in graph.nodes.items():
         cls = registry.get(nd.op)
-        if cls is None:
+        if cls is None or (names is not None and name not in names):
             continue
         for param in cls.all_params():
             value = nd.params.get(param.name, param.default)
             if isinstance(param, FilePath) and isinstance(value, str) and value:
                 path = value if os.path.isabs(value) else os.path.join(graph.base_dir, value)
-                yield f"/nodes/{name}/params/{param.name}", param, value, \
+                yield name, f"/nodes/{name}/params/{param.name}", param, value, \
                     os.path.normcase(os.path.normpath(path))
 
 
 def _file_clash_issues(graph) -> list:
-    reads = {path: where for where, p, _, path in _file_params(graph) if p.must_exist}
+    reads = {path: name for name, _, p, _, path in _file_params(graph) if p.must_exist}
     writes, issues = {}, []
-    for where, param, value, path in _file_params(graph):
+    for name, where, param, value, path in _file_params(graph):
         if not param.output:
             continue
         if path in writes:
-            issues.append(Issue(where, f"'{value}' is also written by {_node_of(writes[path])}: "
+            issues.append(Issue(where, f"'{value}' is also written by node {writes[path]!r}: "
                                        "one output would overwrite the other"))
         elif path in reads:
-            issues.append(Issue(where, f"'{value}' is the file {_node_of(reads[path])} reads: "
+            issues.append(Issue(where, f"'{value}' is the file node {reads[path]!r} reads: "
                                        "writing it would overwrite that input"))
-        writes.setdefault(path, where)
+        writes.setdefault(path, name)
     return issues
 
 
-def _node_of(where: str) -> str:
-    return f"node {where.split('/')[2]!r}"
+def render_nodes(graph) -> set:
+    """The nodes a render of the graph's sinks computes (the sinks and all they depend on)."""
+    dag = build_dag(graph)
+    sinks = [n for n, nd in graph.nodes.items()
+             if registry.get(nd.op) is not None and registry.get(nd.op).sink]
+    return set(sinks).union(*(nx.ancestors(dag, s) for s in sinks))
 
 
-def missing_file_issues(graph) -> list:
-    """Issues for the input files of the graph (``read`` paths, structure and CDL files) that do
-    not exist, or that their node's :meth:`~trinodes.engine.node.Node.check_files` finds unreadable
-    (an image whose header does not read). Paths holding a frame pattern or a variable (``#``,
-    ``@``, ``%``, ``$``) are left to the render, which resolves them."""
+def missing_file_issues(graph, names=None) -> list:
+    """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
+    structure and CDL files), that do not exist, or that their node's
+    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable (an image whose header does
+    not read). Paths holding a frame pattern or a variable (``#``, ``@``, ``%``, ``$``) are left
+    to the render, which resolves them."""
     issues, missing = [], set()
-    for where, param, value, path in _file_params(graph):
+    for name, where, param, value, path in _file_params(graph, names):
         if param.must_exist and not any(c in value for c in "#@%$") \
                 and not os.path.isfile(path):
             issues.append(Issue(where, f"file '{value}' not found"
                                 + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
-            missing.add(where.split("/")[2])
+            missing.add(name)
     for name, nd in graph.nodes.items():
         cls = registry.get(nd.op)
-        if cls is not None and name not in missing:
+        if cls is not None and name not in missing and (names is None or name in names):
             issues += cls().check_files(_resolved_params(cls, nd), f"/nodes/{name}",
                                         graph.base_dir)
     return issues
