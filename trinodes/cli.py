@@ -77,8 +77,10 @@ def _check_files(graph, names=None) -> None:
 def _check_renders_something(graph) -> None:
     from .engine import registry
 
-    if not any(registry.get(nd.op) is not None and registry.get(nd.op).sink
-               for nd in graph.nodes.values()):
+    classes = [registry.get(nd.op) for nd in graph.nodes.values()]
+    if None in classes:
+        return                                   # an unknown op: validation names it
+    if not any(cls.sink for cls in classes):
         sinks = ", ".join(op for op in registry.ops() if registry.get(op).sink)
         raise ValidationError([_issue("/nodes", f"nothing to render: no node writes a file "
                                                 f"(add one of: {sinks})")], graph.path)
@@ -101,11 +103,10 @@ def cmd_render(args) -> int:
         from .sequence.command import render_shot
 
         return render_shot(args, graph, _context_vars(args))
+    from .engine.validate import render_nodes
     from .sequence.command import quality_options
 
     options = quality_options(args)
-    from .engine.validate import render_nodes
-
     graph.check(ocio=args.ocio, context_vars=_context_vars(args))
     _check_files(graph, render_nodes(graph))
     progress = Progress(quiet=args.quiet)

@@ -68,8 +68,9 @@ class Executor:
     default True), ``quality`` (a key of :data:`~trinodes.engine.fuse.QUALITIES`: ``"exact"``, the
     default, or ``"preview"``, which bakes every maximal chain of unmasked colour nodes holding a
     node that is not an OCIO transform into a shaper + 3-D LUT, see :mod:`.preview`, and fuses
-    chains of OCIO transforms at OCIO's default optimisation, fast log/exp/pow; needs ``fuse``), ``preview_size`` (lattice points per axis, 33) and ``preview_shaper`` (``"auto"`` or
-    a :data:`~trinodes.engine.preview.SHAPERS` name), ``stream_pixels`` and ``strip_rows``
+    chains of OCIO transforms at OCIO's default optimisation, fast log/exp/pow; needs ``fuse``),
+    ``preview_size`` (lattice points per axis, 33) and ``preview_shaper`` (``"auto"`` or a
+    :data:`~trinodes.engine.preview.SHAPERS` name), ``stream_pixels`` and ``strip_rows``
     (default: about :data:`DEFAULT_STRIP_PIXELS` pixels a strip), ``disk_cache``.
     """
 
