@@ -4,6 +4,7 @@ import os
 import time
 
 import numpy as np
+import pytest
 
 from trinodes.engine.graph import Graph
 
@@ -87,3 +88,15 @@ def test_disk_cache_makes_an_unchanged_rerender_skip_its_outputs(tmp_path, calls
     assert changed.written == [str(out)] and calls["gain"] == 2
     out.unlink()
     assert simple_graph(str(out)).render(disk_cache=cache).written == [str(out)]
+
+
+def test_an_unreadable_input_file_is_named_with_its_node(tmp_path):
+    from trinodes.errors import NodeError
+
+    (tmp_path / "bad.exr").write_bytes(b"not an image at all")
+    g = Graph(path=str(tmp_path / "g.json"))
+    g.add("plate", "read", path="bad.exr")
+    g.add("out", "write", inputs={"image": "plate"}, path="out.exr")
+    with pytest.raises(NodeError, match=r"^/nodes/plate: .*bad\.exr: cannot read image"):
+        g.render()
+    assert not (tmp_path / "out.exr").exists()

@@ -157,6 +157,16 @@ class Executor:
     def context(self, name) -> RenderContext:
         return self._ctx(name)
 
+    def stream_reader(self, name):
+        """Node ``name``'s strip reader, open (``None`` if it has none); an error opening its
+        file names the node."""
+        try:
+            return self.instance(name).stream_reader(self.params_of(name), self._ctx(name))
+        except NodeError:
+            raise
+        except TrinodesError as exc:
+            raise NodeError(name, str(exc)) from exc
+
     def note_warnings(self, ctx) -> None:
         for w in ctx.warnings:
             if w not in self._result.warnings:
@@ -171,7 +181,7 @@ class Executor:
     def _can_stream(self, name) -> bool:
         if self.stream_pixels is None:
             return False
-        reader = self.instance(name).stream_reader(self.params_of(name), self._ctx(name))
+        reader = self.stream_reader(name)
         if reader is None:
             return False
         with reader:
@@ -182,7 +192,7 @@ class Executor:
         if self.strip_rows:
             return self.strip_rows
         source = region.source
-        with self.instance(source).stream_reader(self.params_of(source), self._ctx(source)) as r:
+        with self.stream_reader(source) as r:
             width = max(1, r.width)
         return max(16, min(DEFAULT_STRIP_ROWS, DEFAULT_STRIP_PIXELS // width))
 

@@ -160,9 +160,7 @@ def run_stream_pass(executor, region, consumer, values, rows=DEFAULT_STRIP_ROWS)
     nd = graph.nodes[consumer]
     node, p, ctx = executor.instance(consumer), executor.params_of(consumer), executor.context(consumer)
     src_name = parse_ref(nd.inputs["image"])[0]
-    reader_node = executor.instance(region.source)
-    with reader_node.stream_reader(executor.params_of(region.source),
-                                   executor.context(region.source)) as reader:
+    with executor.stream_reader(region.source) as reader:
         evaluator = _StripEvaluator(executor, region, reader, values)
         other = {port: executor.input_value(values, ref) for port, ref in nd.inputs.items()
                  if port != "image"}
