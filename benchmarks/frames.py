@@ -2,8 +2,8 @@
 Frames and the reference LUT shared by the benchmark scripts
 ============================================================
 
-Public API: :func:`photo_linear`, :func:`tiled`, :func:`uhd_photo`, :func:`reference_lut`,
-:data:`UHD`, :data:`PHOTO`.
+Public API: :func:`photo_linear`, :func:`tiled`, :func:`uhd_photo`,
+:func:`reference_lut_transform`, :func:`reference_lut`, :data:`UHD`, :data:`PHOTO`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-__all__ = ["photo_linear", "tiled", "uhd_photo", "reference_lut", "UHD", "PHOTO"]
+__all__ = ["photo_linear", "tiled", "uhd_photo", "reference_lut_transform", "reference_lut", "UHD",
+           "PHOTO"]
 
 #: ``(width, height)`` of the benchmark frames.
 UHD = (3840, 2160)
@@ -54,10 +55,8 @@ def uhd_photo(path=PHOTO) -> np.ndarray:
     return tiled(photo_linear(path), *UHD)
 
 
-def reference_lut(size: int = 33):
-    """``(processor, apply)``: OCIO's CPU processor for a mild ``size``^3 tetrahedral
-    ``Lut3DTransform``, and ``apply(frame)`` running it in place on one thread through
-    ``PackedImageDesc``: the reference of the speed targets."""
+def reference_lut_transform(size: int = 33):
+    """A mild ``size``^3 tetrahedral ``Lut3DTransform``."""
     import PyOpenColorIO as ocio
 
     g = np.linspace(0.0, 1.0, size, dtype=np.float32)
@@ -67,7 +66,17 @@ def reference_lut(size: int = 33):
     t.setGridSize(size)
     t.setData(np.ascontiguousarray(lut.reshape(-1)))
     t.setInterpolation(ocio.INTERP_TETRAHEDRAL)
-    proc = ocio.Config.CreateRaw().getProcessor(t).getDefaultCPUProcessor()
+    return t
+
+
+def reference_lut(size: int = 33):
+    """``(processor, apply)``: OCIO's CPU processor for :func:`reference_lut_transform`, and
+    ``apply(frame)`` running it in place on one thread through ``PackedImageDesc``: the reference
+    of the speed targets."""
+    import PyOpenColorIO as ocio
+
+    proc = ocio.Config.CreateRaw().getProcessor(reference_lut_transform(size)) \
+        .getDefaultCPUProcessor()
 
     def apply(buf):
         proc.apply(ocio.PackedImageDesc(buf, buf.shape[1], buf.shape[0], 3))

@@ -45,7 +45,8 @@ import time
 
 import numpy as np
 
-from frames import PHOTO, ROOT, UHD, photo_linear, reference_lut, tiled  # noqa: E402
+from frames import (PHOTO, ROOT, UHD, photo_linear, reference_lut,  # noqa: E402
+                    reference_lut_transform, tiled)
 
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")
@@ -199,6 +200,8 @@ def target_1_2(ctx):
         "apply": with_threads(n, _preview_apply_fn(g, frame)),
         "apply_linear": with_threads(n, _preview_apply_fn(g, frame, "linear")),
         "lut_only": with_threads(n, _lut_only_fn(frame)),
+        "lut_matrix": with_threads(n, _lut_only_fn(frame, behind="matrix")),
+        "lut_log": with_threads(n, _lut_only_fn(frame, behind="log")),
     }, ctx.repeat)
     ref = ctx.reference = times["reference"]
     name = "OCIO Lut3D 33^3 tetrahedral, 1 thread"
@@ -211,14 +214,24 @@ def target_1_2(ctx):
             row(2, "preview apply only, linear shaper", times["apply_linear"], ref, name, 0.7,
                 note="no shaper: display-referred input in [0, 1]"),
             row(2, f"floor: the reference LUT alone, {n} threads (info)", times["lut_only"], ref,
-                name, np.inf, note="any OCIO shaper op adds >= 0.15 R to this")]
+                name, np.inf, note="no shaper at all"),
+            row(2, f"floor: the LUT behind a MatrixTransform, {n} threads (info)",
+                times["lut_matrix"], ref, name, np.inf, note="the cheapest OCIO op as a shaper"),
+            row(2, f"floor: the LUT behind the log shaper, {n} threads (info)",
+                times["lut_log"], ref, name, np.inf, note="LogCameraTransform, fast log")]
 
 
-def _lut_only_fn(frame):
-    """The reference Lut3D alone, applied by the engine's processor path across the threads."""
+def _lut_only_fn(frame, behind=None):
+    """The reference Lut3D, alone or behind one shaper op (``matrix``: a scale, ``log``: the
+    preview's log shaper), applied by the engine's processor path across the threads."""
+    import PyOpenColorIO as ocio
+
     from trinodes.engine.fuse import apply_processor
+    from trinodes.engine.preview import SHAPERS, preview_processor
 
-    proc, _ = reference_lut()
+    first = {None: [], "matrix": [ocio.MatrixTransform.Scale([1.01, 1.0, 0.99, 1.0])],
+             "log": [SHAPERS["log"].transform()]}[behind]
+    proc = preview_processor(ocio.GroupTransform(first + [reference_lut_transform()]))
     out = np.empty_like(frame)
     return lambda: apply_processor(proc, frame, out=out)
 

@@ -66,10 +66,10 @@ def _load(args):
 
 
 # -- commands ----------------------------------------------------------------------------------
-def _check_files(graph, names=None) -> None:
+def _check_files(graph) -> None:
     from .engine.validate import missing_file_issues
 
-    issues = missing_file_issues(graph, names)
+    issues = missing_file_issues(graph)
     if issues:
         raise ValidationError(issues, graph.path)
 
@@ -103,15 +103,12 @@ def cmd_render(args) -> int:
         from .sequence.command import render_shot
 
         return render_shot(args, graph, _context_vars(args))
-    from .engine.validate import render_nodes
     from .sequence.command import quality_options
 
     options = quality_options(args)
-    graph.check(ocio=args.ocio, context_vars=_context_vars(args))
-    _check_files(graph, render_nodes(graph))
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
-                          disk_cache=args.cache, **options)
+                          disk_cache=args.cache, check_files=True, **options)
     parts = [f"{len(result.evaluated)} nodes"]
     for label, names in (("from cache", result.from_cache), ("fused", result.fused),
                          ("baked into a preview LUT", result.baked),

@@ -243,15 +243,24 @@ class Graph:
         return color
 
     def render(self, overrides: dict | None = None, ocio: str | None = None,
-               context_vars: dict | None = None, targets=None, **options):
+               context_vars: dict | None = None, targets=None, check_files: bool = False,
+               **options):
         """Validate, then compute what the sink nodes (or ``targets``) need.
 
+        ``check_files``: also refuse, before any work, input files of the nodes to compute that
+        are missing or unreadable (:func:`~trinodes.engine.validate.missing_file_issues`).
         Returns a :class:`~trinodes.engine.execute.RenderResult`.
         """
         from .execute import Executor
 
         graph = self.with_overrides(overrides) if overrides else self
         color = graph.check(ocio=ocio, context_vars=context_vars)
+        if check_files:
+            from .validate import missing_file_issues, render_nodes
+
+            issues = missing_file_issues(graph, render_nodes(graph, targets))
+            if issues:
+                raise ValidationError(issues, graph.path)
         return Executor(graph, color, cache=self._cache, **options).run(targets)
 
     def evaluate(self, node: str, port: str | None = None, **kwargs):

@@ -110,12 +110,14 @@ def _file_clash_issues(graph) -> list:
     return issues
 
 
-def render_nodes(graph) -> set:
-    """The nodes a render of the graph's sinks computes (the sinks and all they depend on)."""
+def render_nodes(graph, targets=None) -> set:
+    """The nodes a render of ``targets`` (default: the graph's sinks) computes: the targets and
+    all they depend on."""
     dag = build_dag(graph)
-    sinks = [n for n, nd in graph.nodes.items()
-             if registry.get(nd.op) is not None and registry.get(nd.op).sink]
-    return set(sinks).union(*(nx.ancestors(dag, s) for s in sinks))
+    if targets is None:
+        targets = [n for n, nd in graph.nodes.items()
+                   if registry.get(nd.op) is not None and registry.get(nd.op).sink]
+    return set(targets).union(*(nx.ancestors(dag, t) for t in targets))
 
 
 def missing_file_issues(graph, names=None) -> list:
