@@ -159,11 +159,15 @@ def method_graph(key, paths):
     return g
 
 
-def render_once(graph, target, **options):
-    """Render ``target`` with a fresh cache (every node computes); returns its image."""
+def render_once(graph, target, bake=False, **options):
+    """Render ``target`` with a fresh cache (every node computes; with ``bake``, a preview bakes
+    again too); returns its image."""
     from trinodes.engine.cache import MemoryCache
     from trinodes.engine.execute import Executor
+    from trinodes.engine.fuse import clear_bakes
 
+    if bake:
+        clear_bakes()
     color = graph.check()
     return Executor(graph, color, cache=MemoryCache(), **options).run([target]) \
         .outputs[target]["image"]
@@ -196,7 +200,8 @@ def target_1_2(ctx):
         "reference": reference_fn(frame),
         "kernels": with_threads(n, lambda: kernel_chain(frame, source, target)),
         "engine": with_threads(n, lambda: render_once(g, "gam")),
-        "preview": with_threads(n, lambda: render_once(g, "gam", quality="preview")),
+        "preview": with_threads(n, lambda: render_once(g, "gam", quality="preview", bake=True)),
+        "preview_baked": with_threads(n, lambda: render_once(g, "gam", quality="preview")),
         "apply": with_threads(n, _preview_apply_fn(g, frame)),
         "apply_linear": with_threads(n, _preview_apply_fn(g, frame, "linear")),
         "lut_only": with_threads(n, _lut_only_fn(frame)),
@@ -209,6 +214,8 @@ def target_1_2(ctx):
             row(1, "exact chain, graph render", times["engine"], ref, name, 4.0),
             row(2, "preview chain, graph render (bake included)", times["preview"], ref, name,
                 0.7),
+            row(2, "preview chain, graph render, look already baked", times["preview_baked"],
+                ref, name, 0.7, note="a new frame through the same look: the bake is reused"),
             row(2, "preview chain, baked processor apply only", times["apply"], ref, name, 0.7,
                 note="log shaper (scene-linear HDR input, the default)"),
             row(2, "preview apply only, linear shaper", times["apply_linear"], ref, name, 0.7,

@@ -250,3 +250,32 @@ def test_streamed_preview_equals_whole_frame_preview(tmp_path):
     assert whole.streamed == [] and {"plate", "rec", "gam"} <= set(strips.streamed)
     assert strips.baked == whole.baked == ["filt", "gam", "rec"]
     np.testing.assert_array_equal(_read(tmp_path / "whole.exr"), _read(tmp_path / "strips.exr"))
+
+
+def test_a_bake_is_reused_while_only_the_image_changes(monkeypatch, tmp_path):
+    import trinodes.engine.preview as preview
+
+    calls = []
+    real = preview.bake_chain
+    monkeypatch.setattr(preview, "bake_chain", lambda *a, **k: calls.append(1) or real(*a, **k))
+    fitted = structure_chain().evaluate("fit")
+    fitted.save(str(tmp_path / "s.json"))
+    g = Graph()
+    g.add("src", "pattern", kind="hue_sweep", width=48, height=24, color=[0.8, 0.8, 0.8])
+    g.add("s", "read_structure", path=str(tmp_path / "s.json"))
+    g.add("edit", "edit_structure", inputs={"structure": "s"},
+          edits=[{"triangle": 0, "rotate_deg": 30}])
+    g.add("rec", "recolor", inputs={"image": "src", "source": "s", "target": "edit"})
+    g.add("filt", "structural_filter", inputs={"image": "rec", "structure": "edit"}, factor=0.5)
+    first = g.render(targets=["filt"], quality="preview").outputs["filt"]["image"]
+    g.nodes["src"].params["color"] = [0.5, 0.6, 0.7]              # a new "frame"
+    second = g.render(targets=["filt"], quality="preview").outputs["filt"]["image"]
+    assert len(calls) == 1 and not np.array_equal(first.rgb, second.rgb)
+    g.nodes["filt"].params["factor"] = 0.25                       # a new look: baked again
+    g.render(targets=["filt"], quality="preview")
+    g.render(targets=["filt"], quality="preview", preview_size=17)
+    assert len(calls) == 3
+    fresh = Graph.from_dict(g.to_dict()).render(targets=["filt"], quality="preview")
+    again = g.render(targets=["filt"], quality="preview")          # the cached bake
+    np.testing.assert_array_equal(fresh.outputs["filt"]["image"].rgb,
+                                  again.outputs["filt"]["image"].rgb)

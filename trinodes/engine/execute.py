@@ -113,14 +113,19 @@ class Executor:
         """Content key of every planned node."""
         keys = {}
         for name in order:
-            nd = self.graph.nodes[name]
-            cls = registry.get(nd.op)
-            params = self._params(cls, nd)
-            up = {port: f"{keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
-                  for port, ref in sorted(nd.inputs.items())}
-            extra = cls().key_extra(Params(params), self._ctx(name)) + self._quality_key(name)
-            keys[name] = content_key(nd.op, params, up, self._color_id(), extra)
+            keys[name] = self.node_key(name, keys)
         return keys
+
+    def node_key(self, name, keys, ports=None) -> str:
+        """Content key of node ``name`` given the keys of the nodes it takes (``keys``); only of
+        its inputs ``ports`` when given (a baked LUT's key leaves out the image)."""
+        nd = self.graph.nodes[name]
+        cls = registry.get(nd.op)
+        params = self._params(cls, nd)
+        up = {port: f"{keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
+              for port, ref in sorted(nd.inputs.items()) if ports is None or port in ports}
+        extra = cls().key_extra(Params(params), self._ctx(name)) + self._quality_key(name)
+        return content_key(nd.op, params, up, self._color_id(), extra)
 
     def _quality_key(self, name) -> str:
         """Key material of a node whose output a ``preview`` render bakes (changes downstream keys)."""

@@ -10,7 +10,8 @@ thread budget, instead of one pass per node.
 ``preview`` quality: every maximal chain of colour nodes without a mask that holds at least one
 node that is not an OCIO transform (``recolor``, ``structural_filter``, ``gamut_reproject``, any
 plugin point operator) is baked into ``shaper -> Lut3D`` (:mod:`.preview`) and applied as one
-processor; chains of OCIO transforms only are fused as above, with OCIO's default optimisation
+processor (the process keeps its last bakes, keyed by content without the image: frames of a
+shot, or a re-render with a new plate, through the same look do not bake again); chains of OCIO transforms only are fused as above, with OCIO's default optimisation
 (its fast log/exp/pow, relative error about 2e-5: about twice as fast on log and power curves).
 
 A run of nodes fuses when each one after the first takes the previous one's image, the earlier
@@ -18,7 +19,8 @@ ones have no other consumer and are not render targets, none has a mask, and all
 ``premult``; exact fusion also needs every ``mix`` at 1 (a baked chain evaluates ``mix``).
 
 Public API: :data:`QUALITIES` (registry), :func:`plan_fusion`, :func:`fused_apply`,
-:func:`is_baked`, :func:`bakes_node`, :func:`preview_fuses`; :func:`apply_processor` and
+:func:`is_baked`, :func:`bakes_node`, :func:`preview_fuses`, :func:`clear_bakes`;
+:func:`apply_processor` and
 :data:`LINE_PIXELS` are :mod:`trinodes.color.apply`'s, re-exported.
 
 Examples
@@ -34,6 +36,8 @@ Examples
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import replace
 
 import numpy as np
@@ -46,7 +50,7 @@ from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
 __all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "preview_fuses",
-           "apply_processor", "LINE_PIXELS"]
+           "clear_bakes", "apply_processor", "LINE_PIXELS"]
 
 # -- which nodes may join a run --------------------------------------------------------------------
 
@@ -175,12 +179,54 @@ def _build_processor(executor, group, image_space):
         space
 
 
+def _bake_key(executor, group, image_space) -> str | None:
+    """Cache key of a baked run's processor: its nodes' keys without their image input (so a new
+    frame or plate reuses the bake), the input space, lattice and shaper."""
+    keys = getattr(executor._result, "keys", None)
+    if not keys:
+        return None
+    parts = [executor.node_key(name, keys, ports=[p for p in executor.graph.nodes[name].inputs
+                                                     if p != "image"]) for name in group]
+    return (f"bake|{'|'.join(parts)}|{image_space}|{executor.preview_size}|"
+            f"{executor.preview_shaper}")
+
+
+#: Baked processors of this process by :func:`_bake_key`, the most recently used last: the frames
+#: of a shot, or an interactive re-render with a new plate, reuse the look's LUT.
+_BAKES = OrderedDict()
+_BAKES_KEPT = 16
+_BAKES_LOCK = threading.Lock()
+
+
+def clear_bakes() -> None:
+    """Forget the baked processors this process keeps (the next preview render bakes again)."""
+    with _BAKES_LOCK:
+        _BAKES.clear()
+
+
+def _processor_for(executor, group, image_space):
+    """The processor of a fused run: built once a render, and a bake once a process."""
+    key = (tuple(group), image_space)
+    if key not in executor.fused_processors:
+        shared = _bake_key(executor, group, image_space) if is_baked(executor, group) else None
+        with _BAKES_LOCK:
+            built = _BAKES.get(shared) if shared else None
+            if built is not None:
+                _BAKES.move_to_end(shared)
+        if built is None:
+            built = _build_processor(executor, group, image_space)
+            if shared:
+                with _BAKES_LOCK:
+                    _BAKES[shared] = built
+                    while len(_BAKES) > _BAKES_KEPT:
+                        _BAKES.popitem(last=False)
+        executor.fused_processors[key] = built
+    return executor.fused_processors[key]
+
+
 def fused_apply(executor, group, image: Image) -> Image:
     """Apply a fused run of nodes to an image (or a strip of one)."""
-    key = (tuple(group), image.colorspace)
-    if key not in executor.fused_processors:
-        executor.fused_processors[key] = _build_processor(executor, group, image.colorspace)
-    processor, space = executor.fused_processors[key]
+    processor, space = _processor_for(executor, group, image.colorspace)
     if processor.isNoOp():
         return replace(image, colorspace=space)
     rgb, alpha = image.rgb, image.alpha
