@@ -279,3 +279,18 @@ def test_a_bake_is_reused_while_only_the_image_changes(monkeypatch, tmp_path):
     again = g.render(targets=["filt"], quality="preview")          # the cached bake
     np.testing.assert_array_equal(fresh.outputs["filt"]["image"].rgb,
                                   again.outputs["filt"]["image"].rgb)
+
+
+def test_a_reused_bake_still_gives_its_nodes_warnings(tmp_path):
+    structure_chain().evaluate("fit").save(str(tmp_path / "s.json"))
+    g = Graph()
+    g.add("src", "pattern", kind="hue_sweep", width=48, height=24, color=[0.8, 0.8, 0.8])
+    g.add("s", "read_structure", path=str(tmp_path / "s.json"))
+    g.add("edit", "edit_structure", inputs={"structure": "s"},
+          edits=[{"triangle": 0, "rotate_deg": 170}])                # folds a sector
+    g.add("rec", "recolor", inputs={"image": "src", "source": "s", "target": "edit"})
+    first = g.render(targets=["rec"], quality="preview")
+    g.nodes["src"].params["color"] = [0.7, 0.8, 0.9]                  # only the pixels change
+    again = g.render(targets=["rec"], quality="preview")
+    folds = [w for w in first.warnings if "folds" in w]
+    assert folds and [w for w in again.warnings if "folds" in w] == folds

@@ -210,17 +210,21 @@ def _processor_for(executor, group, image_space):
     if key not in executor.fused_processors:
         shared = _bake_key(executor, group, image_space) if is_baked(executor, group) else None
         with _BAKES_LOCK:
-            built = _BAKES.get(shared) if shared else None
-            if built is not None:
+            kept = _BAKES.get(shared) if shared else None
+            if kept is not None:
                 _BAKES.move_to_end(shared)
-        if built is None:
-            built = _build_processor(executor, group, image_space)
+        warnings = executor._result.warnings if executor._result is not None else []
+        if kept is None:
+            before = len(warnings)
+            kept = (_build_processor(executor, group, image_space), warnings[before:])
             if shared:
                 with _BAKES_LOCK:
-                    _BAKES[shared] = built
+                    _BAKES[shared] = kept
                     while len(_BAKES) > _BAKES_KEPT:
                         _BAKES.popitem(last=False)
-        executor.fused_processors[key] = built
+        else:                                # the nodes' warnings, as the bake gave them
+            warnings += [w for w in kept[1] if w not in warnings]
+        executor.fused_processors[key] = kept[0]
     return executor.fused_processors[key]
 
 
