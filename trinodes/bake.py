@@ -317,28 +317,15 @@ def add_bake_args(parser) -> None:
                         help="override a parameter; VALUE is JSON when it parses (repeatable)")
 
 
-def _context_vars(args) -> dict:
-    out = {}
-    for item in getattr(args, "ocio_context", None) or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValidationError([Issue("--ocio-context", f"{item!r} is not KEY=VALUE")])
-        out[key] = value
-    return out
-
-
 def cmd_bake(args) -> int:
     """Run ``trinodes bake``; returns the exit status (errors raise :class:`TrinodesError`)."""
-    from .engine.graph import Graph, parse_set
+    from .options import context_vars, load_graph
 
-    graph = Graph.load(args.graph)
-    overrides = dict(parse_set(s) for s in getattr(args, "set", []) or [])
-    if overrides:
-        graph = graph.with_overrides(overrides)
+    graph = load_graph(args)
     result = bake_section(graph, args.from_node, args.to_node, args.output, size=args.size,
                           shaper=args.shaper, shaper_size=args.shaper_size,
                           input_space=args.input_space, ocio=getattr(args, "ocio", None),
-                          context_vars=_context_vars(args))
+                          context_vars=context_vars(args))
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     print(result.summary())

@@ -21,6 +21,7 @@ import threading
 import traceback
 
 from .errors import TrinodesError, ValidationError
+from .options import context_vars, load_graph
 
 __all__ = ["main", "COMMANDS"]
 
@@ -41,28 +42,10 @@ def _graph_args(parser):
                         help="override a parameter; VALUE is JSON when it parses (repeatable)")
 
 
-def _context_vars(args) -> dict:
-    out = {}
-    for item in args.ocio_context:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValidationError([_issue("--ocio-context", f"{item!r} is not KEY=VALUE")])
-        out[key] = value
-    return out
-
-
 def _issue(where, message):
     from .errors import Issue
 
     return Issue(where, message)
-
-
-def _load(args):
-    from .engine.graph import Graph, parse_set
-
-    graph = Graph.load(args.graph)
-    overrides = dict(parse_set(s) for s in args.set)
-    return graph.with_overrides(overrides) if overrides else graph
 
 
 # -- commands ----------------------------------------------------------------------------------
@@ -87,8 +70,8 @@ def _check_renders_something(graph) -> None:
 
 
 def cmd_validate(args) -> int:
-    graph = _load(args)
-    graph.check(ocio=args.ocio, context_vars=_context_vars(args))
+    graph = load_graph(args)
+    graph.check(ocio=args.ocio, context_vars=context_vars(args))
     _check_files(graph)
     print(f"{args.graph}: valid ({len(graph.nodes)} nodes)")
     return EXIT_OK
@@ -97,17 +80,17 @@ def cmd_validate(args) -> int:
 def cmd_render(args) -> int:
     from .progress import Progress
 
-    graph = _load(args)
+    graph = load_graph(args)
     _check_renders_something(graph)
     if args.frames is not None or args.scheduler or args.workers or args.skip_bad_frames:
         from .sequence.command import render_shot
 
-        return render_shot(args, graph, _context_vars(args))
+        return render_shot(args, graph, context_vars(args))
     from .sequence.command import quality_options
 
     options = quality_options(args)
     progress = Progress(quiet=args.quiet)
-    result = graph.render(ocio=args.ocio, context_vars=_context_vars(args), progress=progress,
+    result = graph.render(ocio=args.ocio, context_vars=context_vars(args), progress=progress,
                           disk_cache=args.cache, check_files=True, **options)
     parts = [f"{len(result.evaluated)} nodes"]
     for label, names in (("from cache", result.from_cache), ("fused", result.fused),
@@ -213,7 +196,7 @@ def cmd_fit(args) -> int:
     import numpy as np
 
     g = fit_graph(args)
-    result = g.render(ocio=args.ocio, context_vars=_context_vars(args), targets=["fit", "out"])
+    result = g.render(ocio=args.ocio, context_vars=context_vars(args), targets=["fit", "out"])
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     s = result.outputs["fit"]["structure"]

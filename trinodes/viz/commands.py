@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ImageIOError, Issue, StructureError, ValidationError
+from ..options import context_vars
 from .cloud import DEFAULT_MAX_POINTS
 from .sheet import DEFAULT_TILE_HEIGHT
 
@@ -59,22 +60,12 @@ def _positive(text) -> int:
     return value
 
 
-def _context_vars(args) -> dict:
-    out = {}
-    for item in getattr(args, "ocio_context", None) or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValidationError([Issue("--ocio-context", f"{item!r} is not KEY=VALUE")])
-        out[key] = value
-    return out
-
-
 def _color_context(args):
     from ..color.config import ColorContext
 
     return ColorContext.from_sources(cli=getattr(args, "ocio", None),
                                      working_space=getattr(args, "working_space", "scene_linear"),
-                                     context_vars=_context_vars(args))
+                                     context_vars=context_vars(args))
 
 
 def _check_output(path) -> str:
