@@ -13,7 +13,6 @@ import subprocess
 import sys
 
 import numpy as np
-import OpenImageIO as oiio
 import PyOpenColorIO as ocio
 import pytest
 
@@ -22,6 +21,8 @@ from trinodes.engine.execute import Executor
 from trinodes.engine.graph import Graph
 from trinodes.engine.preview import bake_chain, preview_processor
 from trinodes.errors import ValidationError
+
+from image_files import read_image, write_image
 
 OIIOTOOL = shutil.which("oiiotool") or os.path.join(os.path.dirname(sys.executable), "oiiotool")
 
@@ -180,26 +181,11 @@ def test_cmd_bake(tmp_path, capsys):
     assert (tmp_path / "look.cube").read_text().count("\n") > 9 ** 3
 
 
-def _write_exr(path, rgb):
-    out = oiio.ImageOutput.create(str(path))
-    out.open(str(path), oiio.ImageSpec(rgb.shape[1], rgb.shape[0], 3, oiio.FLOAT))
-    out.write_image(np.ascontiguousarray(rgb, np.float32))
-    out.close()
-
-
-def _read(path):
-    inp = oiio.ImageInput.open(str(path))
-    try:
-        return inp.read_image(0, 0, 0, 3, oiio.FLOAT)
-    finally:
-        inp.close()
-
-
 @pytest.mark.skipif(not os.path.exists(OIIOTOOL), reason="oiiotool not installed")
 @pytest.mark.parametrize("ext, tol", [(".clf", 1e-4), (".cube", 1e-3)])
 def test_oiiotool_applies_the_bake_like_the_preview_render(photo, tmp_path, ext, tol):
     src = tmp_path / "plate.exr"
-    _write_exr(src, photo("coffee.png", 4))
+    write_image(src, photo("coffee.png", 4))
     g = section_graph("read", src)
     g.add("out", "write", inputs={"image": "gam"}, path=str(tmp_path / "preview.exr"),
           bit_depth="float")
@@ -208,5 +194,5 @@ def test_oiiotool_applies_the_bake_like_the_preview_render(photo, tmp_path, ext,
     subprocess.run([OIIOTOOL, str(src), "--ociofiletransform", str(tmp_path / f"look{ext}"),
                     "-d", "float", "-o", str(tmp_path / "oiio.exr")], check=True,
                    capture_output=True)
-    np.testing.assert_allclose(_read(tmp_path / "oiio.exr"), _read(tmp_path / "preview.exr"),
-                               atol=tol)
+    np.testing.assert_allclose(read_image(tmp_path / "oiio.exr", 3),
+                               read_image(tmp_path / "preview.exr", 3), atol=tol)

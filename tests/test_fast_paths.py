@@ -16,7 +16,6 @@ Scenes: shaded spheres with a known structure (tests/synthetic.py) and the test 
 """
 
 import numpy as np
-import OpenImageIO as oiio
 import pytest
 
 from synthetic import render_spheres
@@ -28,6 +27,8 @@ from trinodes.method.fit import fit_structure
 from trinodes.method.gamut import gamut_reproject_reference
 from trinodes.method.recolor import recolor_reference
 from trinodes.method.structure import Structure
+
+from image_files import read_image, write_image
 
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")
@@ -41,22 +42,6 @@ def angle_error_deg(a, b):
     return np.abs((np.degrees(np.asarray(a) - np.asarray(b)) + 180.0) % 360.0 - 180.0)
 
 
-def write_exr(path, rgb, half=False):
-    out = oiio.ImageOutput.create(str(path))
-    out.open(str(path), oiio.ImageSpec(rgb.shape[1], rgb.shape[0], 3,
-                                       oiio.HALF if half else oiio.FLOAT))
-    out.write_image(np.ascontiguousarray(rgb, np.float16 if half else np.float32))
-    out.close()
-
-
-def read_exr(path):
-    inp = oiio.ImageInput.open(str(path))
-    try:
-        return inp.read_image(0, 0, 0, 3, oiio.FLOAT)
-    finally:
-        inp.close()
-
-
 def scene(kind, photo, tmp_path):
     """``(plate path, image)`` of a sphere scene or a downsampled photograph."""
     if kind == "spheres":
@@ -65,8 +50,8 @@ def scene(kind, photo, tmp_path):
     else:
         img = np.array(photo(kind, 4))
     path = tmp_path / "plate.exr"
-    write_exr(path, img)
-    return path, read_exr(path)
+    write_image(path, img)
+    return path, read_image(path, 3)
 
 
 def structures(img, folder):
@@ -124,8 +109,8 @@ def test_streamed_render_equals_whole_frame(photo, tmp_path, quality):
     strips = chain_graph(plate, tmp_path, tmp_path / "strips.exr")
     result = strips.render(stream_pixels=0, strip_rows=24, quality=quality)
     assert {"plate", "rec", "filt", "gam"} <= set(result.streamed)
-    np.testing.assert_array_equal(read_exr(tmp_path / "whole.exr"),
-                                  read_exr(tmp_path / "strips.exr"))
+    np.testing.assert_array_equal(read_image(tmp_path / "whole.exr", 3),
+                                  read_image(tmp_path / "strips.exr", 3))
 
 
 def test_fused_ocio_chain_equals_node_by_node(photo):

@@ -6,7 +6,6 @@ exact renders is bounded in tests/test_fast_paths.py (photographs).
 """
 
 import numpy as np
-import OpenImageIO as oiio
 import PyOpenColorIO as ocio
 import pytest
 
@@ -14,6 +13,8 @@ from trinodes.color.config import ColorContext
 from trinodes.engine.graph import Graph
 from trinodes.engine.preview import (SHAPERS, Shaper, bake_lut, lattice, preview_processor,
                                      register_shaper, shaper_for)
+
+from image_files import read_image, write_image
 
 
 def apply(proc, rgb):
@@ -218,25 +219,9 @@ def test_unknown_quality_is_refused():
         structure_chain().render(targets=["gam"], quality="draft")
 
 
-def _write_exr(path, rgb):
-    out = oiio.ImageOutput.create(str(path))
-    spec = oiio.ImageSpec(rgb.shape[1], rgb.shape[0], 3, oiio.FLOAT)
-    out.open(str(path), spec)
-    out.write_image(np.ascontiguousarray(rgb, np.float32))
-    out.close()
-
-
-def _read(path):
-    inp = oiio.ImageInput.open(str(path))
-    try:
-        return inp.read_image(0, 0, 0, 3, oiio.FLOAT)
-    finally:
-        inp.close()
-
-
 def test_streamed_preview_equals_whole_frame_preview(tmp_path):
     src = tmp_path / "src.exr"
-    _write_exr(src, structure_chain(64, 96, "hue_sweep").evaluate("src").rgb)
+    write_image(src, structure_chain(64, 96, "hue_sweep").evaluate("src").rgb)
 
     def graph(out):
         g = structure_chain()                    # structures fitted to the pattern, not streamed
@@ -249,7 +234,8 @@ def test_streamed_preview_equals_whole_frame_preview(tmp_path):
                                                    strip_rows=16)
     assert whole.streamed == [] and {"plate", "rec", "gam"} <= set(strips.streamed)
     assert strips.baked == whole.baked == ["filt", "gam", "rec"]
-    np.testing.assert_array_equal(_read(tmp_path / "whole.exr"), _read(tmp_path / "strips.exr"))
+    np.testing.assert_array_equal(read_image(tmp_path / "whole.exr", 3),
+                                  read_image(tmp_path / "strips.exr", 3))
 
 
 def test_a_bake_is_reused_while_only_the_image_changes(monkeypatch, tmp_path):

@@ -36,6 +36,13 @@ def write_sphere_shot(folder, frames, size=24, noise=0.01, pattern="plate.{:04d}
     return paths
 
 
+def link_shot(plates, folder) -> None:
+    """Make ``folder`` a shot folder: links to the plates of ``plates`` and an empty ``out``."""
+    for name in os.listdir(plates):
+        os.symlink(os.path.join(plates, name), os.path.join(folder, name))
+    os.mkdir(os.path.join(folder, "out"))
+
+
 def write_graph(folder, nodes, name="shot.json"):
     """Write a graph file of ``nodes`` in ``folder``; returns its path."""
     path = os.path.join(str(folder), name)

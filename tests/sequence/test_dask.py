@@ -12,7 +12,7 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 import slow_node  # noqa: E402,F401  (registers test_sleep and test_flaky here too)
-from shot_helpers import write_graph, write_sphere_shot  # noqa: E402
+from shot_helpers import link_shot, write_graph, write_sphere_shot  # noqa: E402
 from trinodes.cli import main  # noqa: E402
 from trinodes.engine import Graph  # noqa: E402
 from trinodes.errors import FrameError, TrinodesError  # noqa: E402
@@ -48,9 +48,7 @@ def plates(tmp_path_factory):
 
 @pytest.fixture
 def shot(plates, tmp_path):
-    for name in os.listdir(plates):
-        os.symlink(plates / name, tmp_path / name)
-    (tmp_path / "out").mkdir()
+    link_shot(plates, tmp_path)
 
     def make(extra=None, **fit):
         nodes = {

@@ -8,7 +8,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from shot_helpers import write_graph, write_sphere_shot
+from shot_helpers import link_shot, write_graph, write_sphere_shot
 from trinodes.cli import main
 from trinodes.engine import Graph
 from trinodes.errors import FrameError
@@ -40,9 +40,7 @@ def plates(tmp_path_factory):
 @pytest.fixture
 def shot(plates, tmp_path):
     """A shot folder: links to the plates, an ``out`` folder and a graph file."""
-    for name in os.listdir(plates):
-        os.symlink(plates / name, tmp_path / name)
-    (tmp_path / "out").mkdir()
+    link_shot(plates, tmp_path)
 
     def make(**fit):
         return write_graph(tmp_path, _nodes(**fit))
