@@ -46,6 +46,7 @@ import PyOpenColorIO as ocio
 
 from .color.atomic import atomic_path
 from .errors import Issue, ValidationError
+from .names import NameTable, did_you_mean
 
 __all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",
            "DEFAULT_SHAPER_SIZE", "MAX_SIZE"]
@@ -133,21 +134,14 @@ class _Format:
 
 
 #: Extension -> format: its name, writer and the shapers it can hold.
-FORMATS = {
+FORMATS = NameTable("LUT format", {
     ".clf": _Format("Academy/ASC Common LUT Format", _write_clf),
     ".cube": _Format("Resolve cube (1-D shaper + 3-D)", _write_cube),
     ".spi3d": _Format("Sony Imageworks spi3d", _write_spi3d, shapers=("linear",), auto="linear"),
-}
+}, unknown="unsupported {what} {name}")
 
 
 # -- the section -----------------------------------------------------------------------------------
-
-def _close(name, names) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(str(name), list(names), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
 
 def _section(graph, from_node, to_node) -> list:
     """The node names from ``from_node`` to ``to_node`` along image inputs; checked."""
@@ -155,7 +149,7 @@ def _section(graph, from_node, to_node) -> list:
     from .engine.graph import parse_ref
     from .engine.node import ColorNode
 
-    issues = [Issue(flag, f"no node named {name!r}{_close(name, graph.nodes)}")
+    issues = [Issue(flag, f"no node named {name!r}{did_you_mean(name, graph.nodes)}")
               for flag, name in (("--from", from_node), ("--to", to_node))
               if name not in graph.nodes]
     if issues:
@@ -184,10 +178,7 @@ def _section(graph, from_node, to_node) -> list:
 
 def _format_of(path) -> tuple:
     ext = os.path.splitext(str(path))[1].lower()
-    if ext not in FORMATS:
-        raise ValidationError([Issue("-o", f"unsupported LUT format {ext or path!r} (known: "
-                                           f"{', '.join(FORMATS)})")])
-    return ext, FORMATS[ext]
+    return ext, FORMATS.require(ext or str(path), "-o")
 
 
 def _pick_shaper(color, space, fmt, ext, name):
@@ -195,9 +186,7 @@ def _pick_shaper(color, space, fmt, ext, name):
 
     if name == "auto" and fmt.auto:
         name = fmt.auto
-    if name != "auto" and name not in SHAPERS:
-        raise ValidationError([Issue("--shaper", f"unknown shaper {name!r} (known: auto, "
-                                                 f"{', '.join(sorted(SHAPERS))})")])
+    SHAPERS.require(name, "--shaper")
     shaper = shaper_for(color, space, name)
     if fmt.shapers is not None and shaper.name not in fmt.shapers:
         raise ValidationError([Issue("--shaper", f"{ext} holds no shaper (its input domain is "
@@ -290,7 +279,7 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
         raise ValidationError([Issue("-o", f"cannot write {path}: {exc.strerror or exc}")]) \
             from None
     return BakeResult(str(path), fmt.name, int(size), chosen.name, (chosen.lo, chosen.hi), chain,
-                      space, out_space, list(warnings) + list(executor._result.warnings))
+                      space, out_space, list(warnings) + list(executor.result.warnings))
 
 
 # -- command line ----------------------------------------------------------------------------------

@@ -4,7 +4,9 @@ Graph execution
 
 A render computes, in topological order, only the nodes that the sinks (``write`` and other output
 nodes) or the requested targets need; each node once per render however many nodes consume it, and
-not at all when a node with the same content key was computed before (see :mod:`.cache`).
+not at all when a node with the same content key was computed before (see :mod:`.cache`). What it
+computes is read from one :class:`~trinodes.engine.plan.Plan`; an intermediate value is let go as
+soon as its last consumer has run (unless it is a target, or the memory cache keeps it).
 
 Public API: :class:`Executor`, :class:`RenderResult`.
 """
@@ -14,19 +16,15 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import networkx as nx
-
 from ..errors import NodeError, TrinodesError
-from . import registry
 from .cache import DiskCache, MemoryCache, content_key
-from .graph import parse_ref
-from .kinds import accepts, kind_of
-from .node import RenderContext
-from .params import Params
-from .pixels import blend, converted_image, mask_weight
 from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion, preview_fuses
+from .kinds import accepts, kind_of
+from .node import ColorNode
+from .pixels import apply_color_node, masked
+from .graph import parse_ref
+from .plan import Plan, input_value
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
-from .validate import build_dag
 
 #: Images from a streamable source with at least this many pixels are processed in strips.
 DEFAULT_STREAM_PIXELS = 16 * 1024 * 1024
@@ -41,7 +39,8 @@ __all__ = ["Executor", "RenderResult"]
 
 @dataclass
 class RenderResult:
-    """What a render did: the outputs of the computed targets, which nodes ran, files written."""
+    """What a render did: the outputs of the computed targets, which nodes ran, files written
+    (``written``, in order: the plan's list, which every node's context appends to)."""
 
     outputs: dict = field(default_factory=dict)
     evaluated: list = field(default_factory=list)
@@ -71,17 +70,23 @@ class Executor:
     chains of OCIO transforms at OCIO's default optimisation, fast log/exp/pow; needs ``fuse``),
     ``preview_size`` (lattice points per axis, 33) and ``preview_shaper`` (``"auto"`` or a
     :data:`~trinodes.engine.preview.SHAPERS` name), ``stream_pixels`` and ``strip_rows``
-    (default: about :data:`DEFAULT_STRIP_PIXELS` pixels a strip), ``disk_cache``.
+    (default: about :data:`DEFAULT_STRIP_PIXELS` pixels a strip), ``disk_cache``; ``plan``: the
+    render's :class:`~trinodes.engine.plan.Plan` when the caller made it (validation and file
+    checks share it), else one is made.
+
+    Attributes read by the streaming, fusion and preview code: ``plan``, ``result`` (the
+    :class:`RenderResult` of the current run, ``None`` before), ``values`` (the render's node
+    outputs so far), ``fused`` (last node of a fused run -> the run), ``fused_processors``.
     """
 
     def __init__(self, graph, color, cache: MemoryCache | None = None, frame=None, progress=None,
                  stream_pixels: int | None = DEFAULT_STREAM_PIXELS, strip_rows: int | None = None,
                  fuse: bool = True, disk_cache=None, quality: str = "exact",
-                 preview_size: int = 33, preview_shaper: str = "auto"):
-        if quality not in QUALITIES:
-            raise ValueError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
+                 preview_size: int = 33, preview_shaper: str = "auto", plan: Plan | None = None):
+        QUALITIES.require(quality, "quality")
         self.graph = graph
         self.color = color
+        self.plan = plan if plan is not None else Plan(graph, color, frame)
         self.cache = cache if cache is not None else MemoryCache()
         self.frame = frame
         self.progress = progress
@@ -95,20 +100,9 @@ class Executor:
         self.values = {}
         self.fused_processors = {}
         self.disk = DiskCache(disk_cache) if isinstance(disk_cache, str) else disk_cache
-        self._instances = {}
-        self._result = None
+        self.result = None
 
-    # -- planning ------------------------------------------------------------------------------
-    def plan(self, targets=None) -> list:
-        """The node names to compute, in a deterministic topological order."""
-        dag = build_dag(self.graph)
-        if targets is None:
-            targets = [n for n, nd in self.graph.nodes.items() if registry.get(nd.op).sink]
-        needed = set(targets)
-        for t in targets:
-            needed |= nx.ancestors(dag, t)
-        return list(nx.lexicographical_topological_sort(dag.subgraph(needed)))
-
+    # -- content keys --------------------------------------------------------------------------
     def keys(self, order) -> dict:
         """Content key of every planned node."""
         keys = {}
@@ -119,117 +113,69 @@ class Executor:
     def node_key(self, name, keys, ports=None) -> str:
         """Content key of node ``name`` given the keys of the nodes it takes (``keys``); only of
         its inputs ``ports`` when given (a baked LUT's key leaves out the image)."""
-        nd = self.graph.nodes[name]
-        cls = registry.get(nd.op)
-        params = self._params(cls, nd)
-        up = {port: f"{keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
-              for port, ref in sorted(nd.inputs.items()) if ports is None or port in ports}
-        extra = cls().key_extra(Params(params), self._ctx(name)) + self._quality_key(name)
-        return content_key(nd.op, params, up, self._color_id(), extra)
+        run = self.plan.run(name)
+        up = {port: f"{keys[run.source(port)]}:{_port_of(ref)}"
+              for port, ref in sorted(run.refs.items()) if ports is None or port in ports}
+        extra = run.node.key_extra(run.params, run.ctx) + self._quality_key(name)
+        return content_key(run.cls.op, run.params.values, up, self._color_id(), extra)
 
     def _quality_key(self, name) -> str:
         """Key material of a node whose output a ``preview`` render bakes (changes downstream keys)."""
         if self.quality == "exact" or not self.fuse:
             return ""
-        if bakes_node(self, name):
+        if bakes_node(self.plan, name):
             return f"|{self.quality}:{self.preview_size}:{self.preview_shaper}"
-        return f"|{self.quality}:fast" if preview_fuses(self, name) else ""
+        return f"|{self.quality}:fast" if preview_fuses(self.plan, name) else ""
 
     def _color_id(self) -> str:
         return f"{self.color.cache_id}|{self.color.working_space}"
 
-    @staticmethod
-    def _params(cls, nd) -> dict:
-        values = {p.name: p.default for p in cls.all_params()}
-        values.update(nd.params)
-        return values
-
-    def _ctx(self, name) -> RenderContext:
-        ctx = RenderContext(self.color, self.graph.base_dir, name, self.frame, graph=self.graph)
-        ctx.written = self._result.written if self._result is not None else []
-        return ctx
-
-    # helpers shared with the strip streamer
-    def instance(self, name):
-        if name not in self._instances:
-            self._instances[name] = registry.get(self.graph.nodes[name].op)()
-        return self._instances[name]
-
-    def params_of(self, name) -> Params:
-        nd = self.graph.nodes[name]
-        return Params(self._params(registry.get(nd.op), nd))
-
-    def context(self, name) -> RenderContext:
-        return self._ctx(name)
-
-    def stream_reader(self, name):
-        """Node ``name``'s strip reader, open (``None`` if it has none); an error opening its
-        file names the node."""
-        try:
-            return self.instance(name).stream_reader(self.params_of(name), self._ctx(name))
-        except NodeError:
-            raise
-        except TrinodesError as exc:
-            raise NodeError(name, str(exc)) from exc
-
-    def note_warnings(self, ctx) -> None:
-        for w in ctx.warnings:
-            if w not in self._result.warnings:
-                self._result.warnings.append(w)
-
-    def converted(self, image, space):
-        return converted_image(image, space, self.color)
-
-    def input_value(self, values, ref):
-        return self._input_value(values, ref)
+    # -- what the streaming, fusion and preview code share -------------------------------------
+    def note(self, run) -> None:
+        """Pass node ``run``'s new warnings on to the render's result."""
+        fresh = run.new_warnings()
+        if self.result is not None:
+            self.result.warnings += [w for w in fresh if w not in self.result.warnings]
 
     def _can_stream(self, name) -> bool:
         if self.stream_pixels is None:
             return False
-        reader = self.stream_reader(name)
-        if reader is None:
-            return False
-        with reader:
-            return reader.width * reader.height >= self.stream_pixels
+        size = self.plan.size(name)
+        return size is not None and size[0] * size[1] >= self.stream_pixels
 
     def _strip_rows(self, region) -> int:
         """``strip_rows``, or rows of about DEFAULT_STRIP_PIXELS of the region's source."""
         if self.strip_rows:
             return self.strip_rows
-        source = region.source
-        with self.stream_reader(source) as r:
-            width = max(1, r.width)
+        width = max(1, self.plan.size(region.source)[0])
         return max(16, min(DEFAULT_STRIP_ROWS, DEFAULT_STRIP_PIXELS // width))
 
     # -- running -------------------------------------------------------------------------------
     def run(self, targets=None) -> RenderResult:
-        order = self.plan(targets)
+        plan = self.plan
+        order = plan.order(targets)
         keys = self.keys(order)
         skipped = []
         if self.disk is not None and targets is None:
-            sinks = [n for n in order if registry.get(self.graph.nodes[n].op).sink]
+            sinks = [n for n in order if plan.run(n).cls.sink]
             skipped = [n for n in sinks if self.disk.sink_is_current(keys[n])]
             if skipped:
-                order = self.plan([n for n in sinks if n not in skipped]) if len(skipped) < len(sinks) else []
+                order = plan.order([n for n in sinks if n not in skipped]) \
+                    if len(skipped) < len(sinks) else []
                 keys = {n: keys[n] for n in order}
-        result = self._result = RenderResult(keys=keys)
+        result = self.result = RenderResult(keys=keys, written=plan.written)
         result.up_to_date = skipped
         wanted = set(targets or [])
-        regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,
-                               self._can_stream)
-        self.fused = plan_fusion(self, order, wanted, self.quality) if self.fuse else {}
+        regions = plan_streams(plan, order, wanted, self._can_stream)
+        self.fused = plan_fusion(plan, order, wanted, self.quality) if self.fuse else {}
         virtual = set().union(*[r.chain | {r.source} for r in regions]) if regions else set()
         fused_inner = {n for group in self.fused.values() for n in group[:-1]}
         streamed = {c: r for r in regions for c in r.consumers}
-        pinned = {parse_ref(ref)[0] for n in virtual for port, ref in self.graph.nodes[n].inputs.items()
-                  if port != "image"}
-        pinned |= {parse_ref(self.graph.nodes[g[0]].inputs["image"])[0] for g in self.fused.values()}
-        pinned |= {parse_ref(ref)[0] for g in self.fused.values() for n in g  # a bake's structures
-                   for port, ref in self.graph.nodes[n].inputs.items() if port != "image"}
+        kept = self._kept(virtual, wanted)
         consumers = {n: 0 for n in order}
         for name in order:
-            for ref in self.graph.nodes[name].inputs.values():
-                consumers[parse_ref(ref)[0]] += 1
+            for src in map(plan.run(name).source, plan.run(name).refs):
+                consumers[src] += 1
         values = self.values = {}
         for i, name in enumerate(order):
             if self.progress:
@@ -238,49 +184,54 @@ class Executor:
                 values[name] = self._run_node(name, keys[name], values, result, streamed.get(name))
             if self.progress:
                 self.progress(i + 1, len(order), name)
-            for ref in self.graph.nodes[name].inputs.values():
-                src = parse_ref(ref)[0]
+            run = plan.run(name)
+            for src in map(run.source, run.refs):
                 consumers[src] -= 1
-                if consumers[src] == 0 and src not in wanted and src not in pinned:
+                if consumers[src] == 0 and src not in kept:
                     values.pop(src, None)  # free what no later node needs
         result.streamed = sorted(virtual)
         result.fused = sorted(fused_inner)
-        result.baked = sorted(n for g in self.fused.values() if is_baked(self, g) for n in g)
+        result.baked = sorted(n for g in self.fused.values() if is_baked(plan, g) for n in g)
         result.outputs = {n: values[n] for n in order if n in values and (not wanted or n in wanted)}
         return result
 
+    def _kept(self, virtual, wanted) -> set:
+        """Nodes whose outputs stay until the end: the targets, the non-image inputs of streamed
+        nodes and of fused runs (read strip by strip, or by a bake), a fused run's image."""
+        plan = self.plan
+        kept = set(wanted)
+        kept |= {plan.run(n).source(port) for n in virtual for port in plan.run(n).refs
+                 if port != "image"}
+        kept |= {plan.run(g[0]).source() for g in self.fused.values()}
+        kept |= {plan.run(n).source(port) for g in self.fused.values() for n in g
+                 for port in plan.run(n).refs if port != "image"}
+        return kept
+
     def _run_node(self, name, key, values, result, region=None) -> dict:
-        nd = self.graph.nodes[name]
-        cls = registry.get(nd.op)
+        run = self.plan.run(name)
+        cls = run.cls
         cached = None if cls.sink else self.cache.get(key)
         if cached is None and self.disk is not None and cls.disk_cache:
             cached = self.disk.get(key)
         if cached is not None:
             return cached
-        node = self.instance(name)
-        p = self.params_of(name)
-        ctx = self._ctx(name)
         written_before = len(result.written)
         start = time.perf_counter()
         try:
             if region is not None:
                 outputs = run_stream_pass(self, region, name, values, self._strip_rows(region))
             elif name in self.fused:
-                first = self.graph.nodes[self.fused[name][0]]
-                image = self._input_value(values, first.inputs["image"])
+                image = input_value(values, self.plan.run(self.fused[name][0]).refs["image"])
                 outputs = {"image": fused_apply(self, self.fused[name], image)}
             else:
-                inputs = {port: self._input_value(values, ref) for port, ref in nd.inputs.items()}
-                outputs = node.compute(inputs, p, ctx)
-                if cls.maskable:
-                    outputs = self._apply_mask(name, inputs, outputs, p)
+                outputs = self._compute(run, run.inputs(values))
         except NodeError:
             raise
         except TrinodesError as exc:
             raise NodeError(name, str(exc)) from exc
         result.timings[name] = time.perf_counter() - start
         result.evaluated.append(name)
-        result.warnings += ctx.warnings
+        result.warnings += run.new_warnings()
         self._check_outputs(name, cls, outputs)
         if not cls.sink:
             self.cache.put(key, outputs)
@@ -291,25 +242,20 @@ class Executor:
                 self.disk.put(key, outputs)
         return outputs
 
-    @staticmethod
-    def _input_value(values, ref):
-        src, port = parse_ref(ref)
-        outs = values[src]
-        return outs[port] if port else next(iter(outs.values()))
-
-    def _apply_mask(self, name, inputs, outputs, p) -> dict:
+    def _compute(self, run, inputs) -> dict:
+        """A node on whole values: a colour node through :func:`apply_color_node`, any other
+        through its ``compute`` (then its mask and ``mix``, if it is maskable)."""
+        node, p, ctx = run.node, run.params, run.ctx
+        if isinstance(node, ColorNode) and type(node).compute is ColorNode.compute:
+            state = node.prepare(inputs, p, ctx)
+            return {"image": apply_color_node(node, inputs["image"], inputs, p, ctx, state,
+                                              inputs.get("mask"))}
+        outputs = node.compute(inputs, p, ctx)
         before, after = inputs.get("image"), outputs.get("image")
-        if before is None or after is None:
-            return outputs
-        weight = mask_weight(inputs.get("mask"), p, after.size, name)
-        if weight is None:
-            return outputs
-        if before.size != after.size or before.pixels.shape != after.pixels.shape:
-            raise NodeError(name, "a mask needs the node's output the same size as its input")
-        base = before
-        if before.colorspace != after.colorspace:
-            base = converted_image(before, after.colorspace, self.color)
-        return {**outputs, "image": after.with_pixels(blend(base.pixels, after.pixels, weight))}
+        if run.cls.maskable and before is not None and after is not None:
+            outputs = {**outputs, "image": masked(run.name, before, after, inputs.get("mask"), p,
+                                                  self.color)}
+        return outputs
 
     @staticmethod
     def _check_outputs(name, cls, outputs):
@@ -319,3 +265,8 @@ class Executor:
             if not accepts(port.kind, kind_of(outputs[port.name])):
                 raise TypeError(f"node {name!r} returned a {kind_of(outputs[port.name])} "
                                 f"on its {port.kind} output {port.name!r}")
+
+
+def _port_of(ref) -> str:
+    """The output port a reference names (``""`` for a node's first output)."""
+    return parse_ref(ref)[1] or ""

@@ -45,7 +45,7 @@ import PyOpenColorIO as ocio
 
 from ..color.apply import LINE_PIXELS, apply_processor
 from ..color.image import Image
-from .graph import parse_ref
+from ..names import NameTable
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
@@ -54,46 +54,38 @@ __all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", 
 
 # -- which nodes may join a run --------------------------------------------------------------------
 
-def _is_transform(executor, name) -> bool:
+def _is_transform(plan, name) -> bool:
     """A colour node that is one OCIO transform (no own ``apply``, no working-space conversion)."""
-    node = executor.instance(name)
+    node = plan.run(name).node
     return (isinstance(node, ColorNode) and not node.working_space
             and type(node).transform is not ColorNode.transform)
 
 
-def _fusable(executor, name) -> bool:
-    if not _is_transform(executor, name):
-        return False
-    nd = executor.graph.nodes[name]
-    return "mask" not in nd.inputs and executor.params_of(name).get("mix", 1.0) == 1.0
+def _fusable(plan, name) -> bool:
+    run = plan.run(name)
+    return _is_transform(plan, name) and "mask" not in run.refs and run.params.get("mix", 1.0) == 1.0
 
 
-def _bakeable(executor, name) -> bool:
-    node = executor.instance(name)
-    return isinstance(node, ColorNode) and "mask" not in executor.graph.nodes[name].inputs
+def _bakeable(plan, name) -> bool:
+    run = plan.run(name)
+    return isinstance(run.node, ColorNode) and "mask" not in run.refs
 
 
-def _runs(executor, order, targets, member) -> dict:
+def _runs(plan, order, targets, member) -> dict:
     """Map the last node of each maximal run of ``member`` nodes to the run's names, in order."""
-    graph = executor.graph
-    users = {n: [] for n in order}
-    for name in order:
-        for ref in graph.nodes[name].inputs.values():
-            src = parse_ref(ref)[0]
-            if src in users:
-                users[src].append(name)
+    users = {n: [user for user, _ in taken] for n, taken in plan.users(order).items()}
     previous = {}
     for name in order:
-        if not member(executor, name):
+        if not member(plan, name):
             continue
-        src = parse_ref(graph.nodes[name].inputs["image"])[0]
-        if (src in users and member(executor, src) and users[src] == [name]
+        src = plan.run(name).source()
+        if (src in users and member(plan, src) and users[src] == [name]
                 and src not in targets
-                and executor.params_of(src).premult == executor.params_of(name).premult):
+                and plan.run(src).params.premult == plan.run(name).params.premult):
             previous[name] = src
     groups, inner = {}, set(previous.values())
     for name in order:
-        if member(executor, name) and name not in inner:
+        if member(plan, name) and name not in inner:
             run = [name]
             while run[-1] in previous:
                 run.append(previous[run[-1]])
@@ -103,50 +95,49 @@ def _runs(executor, order, targets, member) -> dict:
 
 # -- plans by quality ------------------------------------------------------------------------------
 
-def _plan_exact(executor, order, targets) -> dict:
-    return {last: run for last, run in _runs(executor, order, targets, _fusable).items()
+def _plan_exact(plan, order, targets) -> dict:
+    return {last: run for last, run in _runs(plan, order, targets, _fusable).items()
             if len(run) > 1}
 
 
-def _plan_preview(executor, order, targets) -> dict:
-    baked = {last: run for last, run in _runs(executor, order, targets, _bakeable).items()
-             if is_baked(executor, run)}
+def _plan_preview(plan, order, targets) -> dict:
+    baked = {last: run for last, run in _runs(plan, order, targets, _bakeable).items()
+             if is_baked(plan, run)}
     members = {n for run in baked.values() for n in run}
-    exact = {last: run for last, run in _plan_exact(executor, order, targets).items()
+    exact = {last: run for last, run in _plan_exact(plan, order, targets).items()
              if not members & set(run)}
     return {**exact, **baked}
 
 
-#: Quality name -> planner ``(executor, order, targets) -> {last node: [run names]}``.
-QUALITIES = {"exact": _plan_exact, "preview": _plan_preview}
+#: Quality name -> planner ``(plan, order, targets) -> {last node: [run names]}``.
+QUALITIES = NameTable("quality", {"exact": _plan_exact, "preview": _plan_preview})
 
 
-def plan_fusion(executor, order, targets, quality: str = "exact") -> dict:
-    """Map the last node of each fused run to the run's names, in order.
+def plan_fusion(plan, order, targets, quality: str = "exact") -> dict:
+    """Map the last node of each fused run of ``plan`` (a :class:`~trinodes.engine.plan.Plan`)
+    to the run's names, in order.
 
     ``exact``: runs of two or more OCIO-transform nodes. ``preview``: also every maximal run of
     unmasked colour nodes holding a node that is not an OCIO transform (baked; a run may be one
     node).
     """
-    if quality not in QUALITIES:
-        raise ValueError(f"quality: expected one of {', '.join(QUALITIES)}, got {quality!r}")
-    return QUALITIES[quality](executor, order, targets)
+    return QUALITIES.require(quality, "quality")(plan, order, targets)
 
 
-def preview_fuses(executor, name) -> bool:
+def preview_fuses(plan, name) -> bool:
     """Whether ``preview`` quality may fuse node ``name`` at OCIO's default (fast) optimisation."""
-    return _fusable(executor, name)
+    return _fusable(plan, name)
 
 
-def bakes_node(executor, name) -> bool:
+def bakes_node(plan, name) -> bool:
     """Whether ``preview`` quality bakes node ``name``: an unmasked colour node that is not an OCIO
     transform (it always lies in a baked run, if only of itself)."""
-    return _bakeable(executor, name) and not _is_transform(executor, name)
+    return _bakeable(plan, name) and not _is_transform(plan, name)
 
 
-def is_baked(executor, group) -> bool:
+def is_baked(plan, group) -> bool:
     """Whether a fused run is baked into a LUT (it holds a node that is not an OCIO transform)."""
-    return any(not _is_transform(executor, name) for name in group)
+    return any(not _is_transform(plan, name) for name in group)
 
 
 # -- applying --------------------------------------------------------------------------------------
@@ -154,7 +145,8 @@ def is_baked(executor, group) -> bool:
 def _group_transform(executor, group, image_space):
     transforms, space = [], image_space
     for name in group:
-        node, p, ctx = executor.instance(name), executor.params_of(name), executor.context(name)
+        run = executor.plan.run(name)
+        node, p, ctx = run.node, run.params, run.ctx
         stub = {"image": Image(np.zeros((1, 1, 3), np.float32), space)}
         transform = node.transform(stub, p, ctx)
         if transform is not None:
@@ -164,12 +156,12 @@ def _group_transform(executor, group, image_space):
 
 
 def _build_processor(executor, group, image_space):
-    if is_baked(executor, group):
+    if is_baked(executor.plan, group):
         from .preview import bake_chain, preview_processor
 
         transform, space, _ = bake_chain(executor, group, image_space,
-                                         size=getattr(executor, "preview_size", 33),
-                                         shaper=getattr(executor, "preview_shaper", "auto"))
+                                         size=executor.preview_size,
+                                         shaper=executor.preview_shaper)
         return preview_processor(transform), space
     from .preview import PREVIEW_OPTIMIZATION
 
@@ -182,10 +174,10 @@ def _build_processor(executor, group, image_space):
 def _bake_key(executor, group, image_space) -> str | None:
     """Cache key of a baked run's processor: its nodes' keys without their image input (so a new
     frame or plate reuses the bake), the input space, lattice and shaper."""
-    keys = getattr(executor._result, "keys", None)
+    keys = executor.result.keys if executor.result is not None else None
     if not keys:
         return None
-    parts = [executor.node_key(name, keys, ports=[p for p in executor.graph.nodes[name].inputs
+    parts = [executor.node_key(name, keys, ports=[p for p in executor.plan.run(name).refs
                                                      if p != "image"]) for name in group]
     return (f"bake|{'|'.join(parts)}|{image_space}|{executor.preview_size}|"
             f"{executor.preview_shaper}")
@@ -208,12 +200,13 @@ def _processor_for(executor, group, image_space):
     """The processor of a fused run: built once a render, and a bake once a process."""
     key = (tuple(group), image_space)
     if key not in executor.fused_processors:
-        shared = _bake_key(executor, group, image_space) if is_baked(executor, group) else None
+        shared = _bake_key(executor, group, image_space) if is_baked(executor.plan, group) \
+            else None
         with _BAKES_LOCK:
             kept = _BAKES.get(shared) if shared else None
             if kept is not None:
                 _BAKES.move_to_end(shared)
-        warnings = executor._result.warnings if executor._result is not None else []
+        warnings = executor.result.warnings if executor.result is not None else []
         if kept is None:
             before = len(warnings)
             kept = (_build_processor(executor, group, image_space), warnings[before:])
@@ -234,7 +227,7 @@ def fused_apply(executor, group, image: Image) -> Image:
     if processor.isNoOp():
         return replace(image, colorspace=space)
     rgb, alpha = image.rgb, image.alpha
-    if alpha is not None and executor.params_of(group[0]).premult:
+    if alpha is not None and executor.plan.run(group[0]).params.premult:
         rgb = premultiply(apply_processor(processor, unpremultiply(rgb, alpha)), alpha)
     else:
         rgb = executor.color.apply(processor, rgb)

@@ -24,6 +24,7 @@ import re
 from dataclasses import dataclass, field
 
 from ..errors import Issue, ValidationError
+from ..names import did_you_mean
 
 __all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set", "SetText"]
 
@@ -218,7 +219,7 @@ class Graph:
         for key, value in (overrides or {}).items():
             name, _, param = key.partition(".")
             if name not in g.nodes or not param:
-                close = _close(name, g.nodes)
+                close = did_you_mean(name, g.nodes)
                 issues.append(Issue(f"--set {key}", f"no node named {name!r}{close}"))
                 continue
             g.nodes[name].params[param] = _as_declared(g.nodes[name].op, param, value)
@@ -248,20 +249,25 @@ class Graph:
         """Validate, then compute what the sink nodes (or ``targets``) need.
 
         ``check_files``: also refuse, before any work, input files of the nodes to compute that
-        are missing or unreadable (:func:`~trinodes.engine.validate.missing_file_issues`).
+        are missing or unreadable (:func:`~trinodes.engine.validate.missing_file_issues`). One
+        :class:`~trinodes.engine.plan.Plan` serves the validation, the file checks and the run.
         Returns a :class:`~trinodes.engine.execute.RenderResult`.
         """
         from .execute import Executor
+        from .plan import Plan
+        from .validate import build_dag, validate_graph
 
         graph = self.with_overrides(overrides) if overrides else self
-        color = graph.check(ocio=ocio, context_vars=context_vars)
+        dag = build_dag(graph)                  # once a render: validation and the plan share it
+        issues, color = validate_graph(graph, ocio=ocio, context_vars=context_vars, dag=dag)
+        if issues:
+            raise ValidationError(issues, graph.path)
+        plan = Plan(graph, color, frame=options.get("frame"), dag=dag)
         if check_files:
-            from .validate import missing_file_issues, render_nodes
-
-            issues = missing_file_issues(graph, render_nodes(graph, targets))
+            issues = plan.file_issues(targets)
             if issues:
                 raise ValidationError(issues, graph.path)
-        return Executor(graph, color, cache=self._cache, **options).run(targets)
+        return Executor(graph, color, cache=self._cache, plan=plan, **options).run(targets)
 
     def evaluate(self, node: str, port: str | None = None, **kwargs):
         """Compute one node's output value (its first output unless ``port`` is given)."""
@@ -312,13 +318,6 @@ def _duplicate_keys(value, where):
 
 def _reject_constant(name):
     raise ValueError(f"{name} is not valid JSON")
-
-
-def _close(name, names) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(str(name), list(names), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _color_issues(color) -> list:

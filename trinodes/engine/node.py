@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .kinds import IMAGE, MASK
-from .params import Bool, Float, String
+from .params import Bool, Float, Params, String
 
 __all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS"]
 
@@ -69,7 +69,11 @@ MASK_INPUT = Input("mask", MASK, optional=True,
 
 @dataclass
 class RenderContext:
-    """What a node sees while it computes: colour management, the graph folder, the node's name."""
+    """What a node sees while it computes: colour management, the graph folder, the node's name.
+
+    ``written`` is the render's list of the files written so far (a sink appends what it wrote;
+    the render's result holds the same list).
+    """
 
     color: object  # trinodes.color.config.ColorContext
     base_dir: str = "."
@@ -77,6 +81,7 @@ class RenderContext:
     frame: int | None = None
     warnings: list = field(default_factory=list)
     graph: object = None
+    written: list = field(default_factory=list)
 
     def warn(self, message: str) -> None:
         """Record a warning for this node (reported by the command line)."""
@@ -128,6 +133,21 @@ class Node:
         return next((p for p in cls.all_params() if p.name == name), None)
 
     @classmethod
+    def resolve(cls, values: dict) -> Params:
+        """The node's parameters: its declared defaults, updated with ``values``.
+
+        Examples
+        --------
+        >>> class Blur(Node):
+        ...     params = (Float("size", 1.0), Float("gain", 2.0))
+        >>> Blur.resolve({"size": 3.0}).values
+        {'size': 3.0, 'gain': 2.0}
+        """
+        resolved = {p.name: p.default for p in cls.all_params()}
+        resolved.update(values)
+        return Params(resolved)
+
+    @classmethod
     def describe(cls) -> dict:
         """A JSON-able description (``trinodes nodes --json``)."""
         return {
@@ -149,6 +169,13 @@ class Node:
         """Checks of the node's existing input files beyond their existence (say, that an image
         file's header reads); run by ``trinodes validate`` and ``render``, not by every render."""
         return []
+
+    def probe(self, p, ctx):
+        """The header of the file a source reads, without its pixels: ``(width, height,
+        channels)``, or ``None`` for a node that reads no image file. Called at most once a
+        render, while planning (file checks, the streaming decision); raises
+        :class:`~trinodes.errors.TrinodesError` when the file is missing or does not read."""
+        return None
 
     def key_extra(self, params, ctx) -> str:
         """Extra content-key material (a read node adds its file's size and time)."""

@@ -7,8 +7,8 @@ that no node re-implements them. All functions work on any slice of an image (wh
 tile).
 
 Public API: :func:`unpremultiply`, :func:`premultiply`, :func:`converted_rgb`,
-:func:`converted_image`, :func:`color_pixels`, :func:`run_color_node`, :func:`mask_weight`,
-:func:`blend`.
+:func:`converted_image`, :func:`color_pixels`, :func:`run_color_node`, :func:`apply_color_node`,
+:func:`masked`, :func:`mask_weight`, :func:`blend`.
 
 Colour nodes never change their input in place: an input array may be shared with the cache and
 with other nodes.
@@ -24,7 +24,7 @@ from ..color.image import Image, Mask
 from ..errors import NodeError
 
 __all__ = ["unpremultiply", "premultiply", "converted_rgb", "converted_image", "color_pixels",
-           "run_color_node", "mask_weight", "blend"]
+           "run_color_node", "apply_color_node", "masked", "mask_weight", "blend"]
 
 
 def unpremultiply(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -73,16 +73,41 @@ def color_pixels(node, rgb, alpha, src_space, inputs, p, ctx, state):
     return out, node.output_space(p, ctx, space)
 
 
-def run_color_node(node, inputs: dict, p, ctx) -> Image:
-    """Apply a :class:`~trinodes.engine.node.ColorNode` to its whole input image."""
-    image = inputs["image"]
-    state = node.prepare(inputs, p, ctx)
+def _colored(node, image, inputs, p, ctx, state) -> Image:
     if node.is_identity(state):
         space = node.output_space(p, ctx, node.input_space(p, ctx, image.colorspace))
         return replace(image, colorspace=space)
     rgb, space = color_pixels(node, image.rgb, image.alpha, image.colorspace, inputs, p, ctx,
                               state)
     return image.with_rgb(rgb, space)
+
+
+def run_color_node(node, inputs: dict, p, ctx) -> Image:
+    """Apply a :class:`~trinodes.engine.node.ColorNode` to its whole input image (without its
+    mask and ``mix``: :func:`apply_color_node` adds them)."""
+    return _colored(node, inputs["image"], inputs, p, ctx, node.prepare(inputs, p, ctx))
+
+
+def apply_color_node(node, image, inputs: dict, p, ctx, state, mask=None) -> Image:
+    """A prepared colour node (``state`` from its ``prepare``) on ``image``, a whole image, a
+    strip or a lattice, with its ``mask`` (the same rows as ``image``, or ``None``) and ``mix``:
+    what the executor, the strip streamer and the preview bake all run."""
+    return masked(ctx.node, image, _colored(node, image, inputs, p, ctx, state), mask, p,
+                  ctx.color)
+
+
+def masked(name, before: Image, after: Image, mask, p, color) -> Image:
+    """``after`` blended over ``before`` by ``mask * mix`` (see :func:`mask_weight`); ``before``
+    converted to ``after``'s colour space first."""
+    weight = mask_weight(mask, p, after.size, name)
+    if weight is None:
+        return after
+    if before.size != after.size or before.pixels.shape != after.pixels.shape:
+        raise NodeError(name, "a mask needs the node's output the same size as its input")
+    base = before
+    if before.colorspace != after.colorspace:
+        base = converted_image(before, after.colorspace, color)
+    return after.with_pixels(blend(base.pixels, after.pixels, weight))
 
 
 def mask_weight(mask_value, p, size, node_name: str) -> np.ndarray | None:

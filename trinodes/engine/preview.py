@@ -53,6 +53,8 @@ import PyOpenColorIO as ocio
 
 from ..color.config import CPU_OPTIMIZATION
 from ..color.image import Image
+from ..names import NameTable
+from .pixels import apply_color_node
 
 __all__ = ["SHAPERS", "Shaper", "register_shaper", "shaper_for", "lattice", "lut_transform",
            "bake_lut", "bake_chain", "preview_processor", "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
@@ -122,12 +124,12 @@ def _acescct() -> Shaper:
 
 
 #: Shaper name -> :class:`Shaper` (``auto`` picks ``log`` or ``linear``, see :func:`shaper_for`).
-SHAPERS = {
+SHAPERS = NameTable("shaper", {
     "log": Shaper("log", -0.0625, 64.0, offset=0.1,
                   doc="scene-linear HDR: linear -0.0625 .. 64, log2(x + 0.1) with a linear toe"),
     "acescct": _acescct(),
     "linear": Shaper("linear", 0.0, 1.0, doc="no shaper: input values 0 .. 1"),
-}
+}, extra=("auto",))
 
 
 def register_shaper(shaper: Shaper) -> None:
@@ -155,9 +157,7 @@ def shaper_for(color, space, name: str = "auto") -> Shaper:
     """
     if name == "auto":
         name = "log" if color.is_linear(space) else "linear"
-    if name not in SHAPERS:
-        raise ValueError(f"unknown shaper {name!r} (known: auto, {', '.join(sorted(SHAPERS))})")
-    return SHAPERS[name]
+    return SHAPERS.require(name, "shaper")
 
 
 # -- processors ------------------------------------------------------------------------------------
@@ -245,24 +245,12 @@ def bake_lut(evaluate, shaper: Shaper, size: int = DEFAULT_SIZE):
 
 def _node_image(executor, name, image, values):
     """One colour node on a lattice image, as the engine runs it on a strip (mix included)."""
-    from .pixels import blend, color_pixels, mask_weight
-
-    nd = executor.graph.nodes[name]
-    node, p, ctx = executor.instance(name), executor.params_of(name), executor.context(name)
-    inputs = {port: executor.input_value(values, ref) for port, ref in nd.inputs.items()
-              if port != "image"}
+    run = executor.plan.run(name)
+    inputs = run.inputs(values, skip=("image",))
     inputs["image"] = image
-    state = node.prepare(inputs, p, ctx)
-    if executor._result is not None:
-        executor.note_warnings(ctx)
-    rgb, space = color_pixels(node, image.rgb, None, image.colorspace, inputs, p, ctx,
-                              state)
-    out = image.with_rgb(rgb, space)
-    weight = mask_weight(None, p, out.size, name)
-    if weight is not None:
-        base = image if image.colorspace == space else executor.converted(image, space)
-        out = out.with_pixels(blend(base.pixels, out.pixels, weight))
-    return out
+    state = run.node.prepare(inputs, run.params, run.ctx)
+    executor.note(run)
+    return apply_color_node(run.node, image, inputs, run.params, run.ctx, state)
 
 
 def bake_chain(executor, group, image_space: str, size: int = DEFAULT_SIZE, shaper="auto",

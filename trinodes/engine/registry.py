@@ -7,22 +7,22 @@ third-party packages add nodes through the entry-point group ``trinodes.nodes`` 
 name a module, a node class or a list of node classes). A plugin that fails to load is a
 :class:`~trinodes.errors.PluginWarning`, never a crash.
 
-Public API: :func:`register`, :func:`get`, :func:`ops`, :func:`suggest`, :func:`load_plugins`,
-:data:`ENTRY_POINT_GROUP`.
+Public API: :func:`register`, :func:`get`, :func:`lookup`, :func:`ops`, :func:`suggest`,
+:func:`load_plugins`, :data:`ENTRY_POINT_GROUP`. The table is a :class:`~trinodes.names.NameTable`.
 """
 
 from __future__ import annotations
 
-import difflib
 import warnings
 
 from ..errors import PluginWarning
+from ..names import NameTable, close_matches
 from .node import Node
 
-__all__ = ["register", "get", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP", "registry"]
+__all__ = ["register", "get", "lookup", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP", "registry"]
 
 ENTRY_POINT_GROUP = "trinodes.nodes"
-_REGISTRY: dict = {}
+_REGISTRY = NameTable("op", suggest=3, listed=False)
 _loaded = {"builtins": False, "plugins": False}
 
 
@@ -56,8 +56,8 @@ def _ensure_loaded():
         load_plugins()
 
 
-def registry() -> dict:
-    """The op → class mapping (built-ins and plugins)."""
+def registry() -> NameTable:
+    """The op → class table (built-ins and plugins)."""
     _ensure_loaded()
     return _REGISTRY
 
@@ -67,6 +67,12 @@ def get(op: str):
     return registry().get(op)
 
 
+def lookup(op: str, where: str = ""):
+    """The node class for ``op``, or an :class:`~trinodes.errors.Issue` at ``where`` naming the
+    close matches (``unknown op 'colorspce' (did you mean 'colorspace'?)``)."""
+    return registry().lookup(op, where)
+
+
 def ops() -> list:
     """Sorted op names."""
     return sorted(registry())
@@ -74,7 +80,7 @@ def ops() -> list:
 
 def suggest(op: str) -> list:
     """Close matches for a mistyped op name."""
-    return difflib.get_close_matches(op, ops(), n=3, cutoff=0.6)
+    return close_matches(op, ops(), n=3)
 
 
 def load_plugins(group: str = ENTRY_POINT_GROUP) -> list:

@@ -18,9 +18,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .graph import parse_ref
+from ..errors import NodeError, TrinodesError
+
 from .node import ColorNode, Node
-from .pixels import blend, color_pixels, mask_weight
+from .pixels import apply_color_node
 
 __all__ = ["StreamRegion", "plan_streams", "run_stream_pass", "overrides", "DEFAULT_STRIP_ROWS"]
 
@@ -36,42 +37,33 @@ class StreamRegion:
     consumers: set = field(default_factory=set)  # writers and accumulators fed by the chain
 
 
-def _consumers(graph, order) -> dict:
-    out = {n: [] for n in order}
-    for name in order:
-        for port, ref in graph.nodes[name].inputs.items():
-            src = parse_ref(ref)[0]
-            if src in out:
-                out[src].append((name, port))
-    return out
+def plan_streams(plan, order, targets, can_stream) -> list:
+    """Find the regions of ``plan`` (a :class:`~trinodes.engine.plan.Plan`) that can run strip
+    by strip.
 
-
-def plan_streams(graph, order, nodes, targets, can_stream) -> list:
-    """Find the regions that can run strip by strip.
-
-    ``nodes`` maps names to node instances, ``can_stream(name)`` says whether a source's image is
-    big enough to be worth streaming. A region is kept only if every use of the source and of its
-    chain is a colour node's ``image`` input, a writer's or an accumulator's image input.
+    ``can_stream(name)`` says whether a source's image is big enough to be worth streaming. A
+    region is kept only if every use of the source and of its chain is a colour node's ``image``
+    input, a writer's or an accumulator's image input.
     """
-    consumers = _consumers(graph, order)
+    consumers = plan.users(order)
     regions = []
     for name in order:
-        node = nodes[name]
+        node = plan.run(name).node
         if not overrides(node, "stream_reader") or name in targets or not can_stream(name):
             continue
-        region = _grow(name, graph, nodes, consumers, targets)
+        region = _grow(name, plan, consumers, targets)
         if region is not None and region.consumers:
             regions.append(region)
     return regions
 
 
-def _grow(source, graph, nodes, consumers, targets):
+def _grow(source, plan, consumers, targets):
     region = StreamRegion(source)
     frontier = [source]
     while frontier:
         current = frontier.pop()
         for user, port in consumers[current]:
-            node = nodes[user]
+            node = plan.run(user).node
             if isinstance(node, ColorNode) and port == "image" and user not in targets:
                 if user not in region.chain:
                     region.chain.add(user)
@@ -84,8 +76,8 @@ def _grow(source, graph, nodes, consumers, targets):
     # a chain node whose mask comes from inside the region would need a whole image
     inside = region.chain | {source}
     for name in region.chain:
-        mask_ref = graph.nodes[name].inputs.get("mask")
-        if mask_ref and parse_ref(mask_ref)[0] in inside:
+        run = plan.run(name)
+        if "mask" in run.refs and run.source("mask") in inside:
             return None
     return region
 
@@ -118,31 +110,21 @@ class _StripEvaluator:
     def _color_strip(self, name, row, rows, memo):
         from .fuse import fused_apply
 
+        plan = self.ex.plan
         group = self.ex.fused.get(name)
         if group:
-            first = self.ex.graph.nodes[group[0]]
-            return fused_apply(self.ex, group, self.strip(parse_ref(first.inputs["image"])[0],
-                                                          row, rows, memo))
-        nd = self.ex.graph.nodes[name]
-        node, p, ctx = self.ex.instance(name), self.ex.params_of(name), self.ex.context(name)
-        image = self.strip(parse_ref(nd.inputs["image"])[0], row, rows, memo)
-        inputs = {port: self.ex.input_value(self.values, ref) for port, ref in nd.inputs.items()
-                  if port != "image"}
+            return fused_apply(self.ex, group, self.strip(plan.run(group[0]).source(), row, rows,
+                                                          memo))
+        run = plan.run(name)
+        image = self.strip(run.source(), row, rows, memo)
+        inputs = run.inputs(self.values, skip=("image",))
         inputs["image"] = image
         if name not in self.states:
-            self.states[name] = node.prepare(inputs, p, ctx)
-            self.ex.note_warnings(ctx)
-        rgb, space = color_pixels(node, image.rgb, image.alpha, image.colorspace,
-                                  inputs, p, ctx, self.states[name])
-        out = image.with_rgb(rgb, space)
+            self.states[name] = run.node.prepare(inputs, run.params, run.ctx)
+            self.ex.note(run)
         mask = inputs.get("mask")
-        if mask is not None:
-            mask = _rows_of(mask, row, rows)
-        weight = mask_weight(mask, p, out.size, name)
-        if weight is not None:
-            base = image if image.colorspace == space else self.ex.converted(image, space)
-            out = out.with_pixels(blend(base.pixels, out.pixels, weight))
-        return out
+        return apply_color_node(run.node, image, inputs, run.params, run.ctx, self.states[name],
+                                None if mask is None else _rows_of(mask, row, rows))
 
 
 def _rows_of(value, row, rows):
@@ -156,20 +138,24 @@ def _rows_of(value, row, rows):
 
 def run_stream_pass(executor, region, consumer, values, rows=DEFAULT_STRIP_ROWS) -> dict:
     """Stream the region's source through its chain into one consumer; returns its outputs."""
-    graph = executor.graph
-    nd = graph.nodes[consumer]
-    node, p, ctx = executor.instance(consumer), executor.params_of(consumer), executor.context(consumer)
-    src_name = parse_ref(nd.inputs["image"])[0]
-    with executor.stream_reader(region.source) as reader:
+    plan = executor.plan
+    run, source = plan.run(consumer), plan.run(region.source)
+    src_name = run.source()
+    try:
+        reader = source.node.stream_reader(source.params, source.ctx)
+    except NodeError:
+        raise
+    except TrinodesError as exc:
+        raise NodeError(region.source, str(exc)) from exc
+    with reader:
         evaluator = _StripEvaluator(executor, region, reader, values)
-        other = {port: executor.input_value(values, ref) for port, ref in nd.inputs.items()
-                 if port != "image"}
+        other = run.inputs(values, skip=("image",))
         sink = None
         try:
             for row in range(0, reader.height, rows):
                 strip = evaluator.strip(src_name, row, rows, {})
                 if sink is None:
-                    sink = _open_sink(node, other, p, ctx, strip, reader)
+                    sink = _open_sink(run.node, other, run.params, run.ctx, strip, reader)
                     sink.__enter__()
                 sink.add(strip, row)
             outputs = sink.finish()
@@ -178,7 +164,7 @@ def run_stream_pass(executor, region, consumer, values, rows=DEFAULT_STRIP_ROWS)
                 sink.__exit__(type(exc), exc, exc.__traceback__)
             raise
         sink.__exit__(None, None, None)
-    executor.note_warnings(ctx)
+    executor.note(run)
     return outputs
 
 

@@ -15,15 +15,16 @@ Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`render_n
 
 from __future__ import annotations
 
-import difflib
 import os
 
 import networkx as nx
 
 from ..errors import ColorError, Issue, TrinodesError
+from ..names import did_you_mean
 from . import registry
 from .graph import parse_ref
 from .kinds import accepts
+from .node import RenderContext
 from .params import FilePath
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
@@ -52,8 +53,9 @@ def color_context_for(graph, ocio=None, context_vars=None):
     return ColorContext(config, name, working_space=working, context_vars=variables)
 
 
-def validate_graph(graph, ocio=None, context_vars=None):
-    """Return ``(issues, color_context)``; the context is ``None`` when the config failed."""
+def validate_graph(graph, ocio=None, context_vars=None, dag=None):
+    """Return ``(issues, color_context)``; the context is ``None`` when the config failed.
+    ``dag``: the graph's :func:`build_dag`, when the caller has it (a render's plan)."""
     issues = []
     try:
         color = color_context_for(graph, ocio=ocio, context_vars=context_vars)
@@ -72,7 +74,7 @@ def validate_graph(graph, ocio=None, context_vars=None):
     ctx = _CheckContext(color, graph.base_dir)
     for name, nd in graph.nodes.items():
         issues += _node_issues(graph, name, nd, ctx)
-    issues += _cycle_issues(graph)
+    issues += _cycle_issues(build_dag(graph) if dag is None else dag)
     issues += _file_clash_issues(graph)
     return issues, color
 
@@ -120,48 +122,67 @@ def render_nodes(graph, targets=None) -> set:
     return set(targets).union(*(nx.ancestors(dag, t) for t in targets))
 
 
-def missing_file_issues(graph, names=None) -> list:
+def _is_pattern(value: str) -> bool:
+    return any(c in value for c in "#@%$")
+
+
+def missing_file_issues(graph, names=None, probe=None, frame=None) -> list:
     """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
-    structure and CDL files), that do not exist, or that their node's
-    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable (an image whose header does
-    not read). Paths holding a frame pattern or a variable (``#``, ``@``, ``%``, ``$``) are left
-    to the render, which resolves them."""
-    issues, missing = [], set()
+    structure and CDL files), that do not exist, whose header does not read (the node's
+    :meth:`~trinodes.engine.node.Node.probe`), or that its
+    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
+    pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
+    them. ``probe(name)``: the node's header (a render's :meth:`Plan.header
+    <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe."""
+    issues, missing, probed = [], set(), {}
     for name, where, param, value, path in _file_params(graph, names):
-        if param.must_exist and not any(c in value for c in "#@%$") \
-                and not os.path.isfile(path):
+        if not param.must_exist:
+            continue
+        if _is_pattern(value):
+            probed[name] = None                     # left to each frame's render
+        elif not os.path.isfile(path):
             issues.append(Issue(where, f"file '{value}' not found"
                                 + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
             missing.add(name)
+        else:
+            probed.setdefault(name, where)
+    for name, where in probed.items():
+        if where is None or name in missing:
+            continue
+        try:
+            (probe or _own_probe(graph, frame))(name)
+        except TrinodesError as exc:
+            issues.append(Issue(where, str(exc)))
     for name, nd in graph.nodes.items():
         cls = registry.get(nd.op)
         if cls is not None and name not in missing and (names is None or name in names):
-            issues += cls().check_files(_resolved_params(cls, nd), f"/nodes/{name}",
+            issues += cls().check_files(cls.resolve(nd.params).values, f"/nodes/{name}",
                                         graph.base_dir)
     return issues
 
 
+def _own_probe(graph, frame):
+    def probe(name):
+        nd = graph.nodes[name]
+        cls = registry.get(nd.op)
+        ctx = RenderContext(None, graph.base_dir, name, frame, graph=graph)
+        return cls().probe(cls.resolve(nd.params), ctx)
+    return probe
+
+
 def _node_issues(graph, name, nd, ctx) -> list:
     where = f"/nodes/{name}"
-    cls = registry.get(nd.op)
-    if cls is None:
-        close = registry.suggest(nd.op)
-        hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
-        return [Issue(f"{where}/op", f"unknown op {nd.op!r}{hint}")]
+    cls = registry.lookup(nd.op, f"{where}/op")
+    if isinstance(cls, Issue):
+        return [cls]
     issues = _param_issues(cls, nd, where, ctx)
     issues += _input_issues(graph, cls, nd, where)
     if not issues:
         try:
-            issues += cls().check(_resolved_params(cls, nd), where, ctx)
+            issues += cls().check(cls.resolve(nd.params).values, where, ctx)
         except TrinodesError as exc:  # anything else is a bug in the node: let it surface
             issues.append(Issue(where, str(exc)))
     return issues
-
-
-def _resolved_params(cls, nd) -> dict:
-    values = {p.name: p.default for p in cls.all_params()}
-    values.update(nd.params)
-    return values
 
 
 def _param_issues(cls, nd, where, ctx) -> list:
@@ -170,8 +191,7 @@ def _param_issues(cls, nd, where, ctx) -> list:
     for key, value in nd.params.items():
         param = declared.get(key)
         if param is None:
-            close = difflib.get_close_matches(key, list(declared), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(key, declared)
             issues.append(Issue(f"{where}/params/{key}", f"unknown parameter of {cls.op!r}{hint}"))
         else:
             issues += param.check(value, f"{where}/params/{key}", ctx)
@@ -200,9 +220,7 @@ def _input_issues(graph, cls, nd, where) -> list:
 def _ref_issues(graph, ref, spec, loc) -> list:
     src, port = parse_ref(ref)
     if src not in graph.nodes:
-        close = difflib.get_close_matches(src, list(graph.nodes), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        return [Issue(loc, f"no node named {src!r}{hint}")]
+        return [Issue(loc, f"no node named {src!r}{did_you_mean(src, graph.nodes)}")]
     src_cls = registry.get(graph.nodes[src].op)
     if src_cls is None:
         return []  # reported at the source node
@@ -231,8 +249,7 @@ def build_dag(graph) -> nx.DiGraph:
     return dag
 
 
-def _cycle_issues(graph) -> list:
-    dag = build_dag(graph)
+def _cycle_issues(dag) -> list:
     try:
         cycle = nx.find_cycle(dag)
     except nx.NetworkXNoCycle:

@@ -16,7 +16,6 @@ import json
 import os
 
 from ..engine import IMAGE, REQUIRED, Choice, ColorSpace, FilePath, Input, Node, Output, String, register
-from ..engine.params import Params
 
 __all__ = ["Read", "Write", "file_identity", "frame_file"]
 
@@ -68,18 +67,10 @@ class Read(Node):
     def _part(p):
         return int(p.part) if p.part.isdigit() else (p.part or None)
 
-    def check_files(self, params, where, base_dir):
+    def probe(self, p, ctx):
         from ..color.io import probe_image
-        from ..errors import ImageIOError, Issue
 
-        path = params["path"]
-        if any(c in path for c in "#@%$"):
-            return []                                  # a frame pattern: each frame's render
-        try:
-            probe_image(os.path.join(base_dir, path), self._part(Params(params)))
-        except ImageIOError as exc:
-            return [Issue(f"{where}/params/path", str(exc))]
-        return []
+        return probe_image(frame_file(p, ctx), self._part(p))
 
     def compute(self, inputs, p, ctx):
         from ..color.io import read_image

@@ -50,16 +50,11 @@ def quality_options(args) -> dict:
     from ..engine.fuse import QUALITIES
     from ..engine.preview import SHAPERS
 
-    issues = []
-    if args.quality not in QUALITIES:
-        issues.append(Issue("--quality", f"expected one of {', '.join(QUALITIES)}, "
-                                         f"got {args.quality!r}"))
+    issues = QUALITIES.issues(args.quality, "--quality")
     if not 2 <= args.preview_size <= MAX_SIZE:
         issues.append(Issue("--preview-size", f"expected 2 .. {MAX_SIZE} lattice points, "
                                               f"got {args.preview_size}"))
-    if args.preview_shaper != "auto" and args.preview_shaper not in SHAPERS:
-        issues.append(Issue("--preview-shaper", f"unknown shaper {args.preview_shaper!r} (known: "
-                                                f"auto, {', '.join(sorted(SHAPERS))})"))
+    issues += SHAPERS.issues(args.preview_shaper, "--preview-shaper")
     if args.quality == "exact":
         for flag, value, default in (("--preview-size", args.preview_size, 33),
                                      ("--preview-shaper", args.preview_shaper, "auto")):

@@ -211,10 +211,11 @@ def _shared_output_issues(graph, frames) -> list:
     for name, nd in a.nodes.items():
         cls = registry.get(nd.op)
         paths = [p.name for p in cls.all_params() if isinstance(p, FilePath)] if cls.sink else []
+        first, second = cls.resolve(nd.params), cls.resolve(b.nodes[name].params)
         for param in paths:
-            value = nd.params.get(param)
-            if value and _output_path(value, frames[0]) == _output_path(
-                    b.nodes[name].params.get(param), frames[1]):
+            value = first.get(param)
+            if value and _output_path(value, frames[0]) == _output_path(second.get(param),
+                                                                        frames[1]):
                 issues.append(Issue(f"/nodes/{name}/params/{param}", f"every frame would write "
                                     f"{value!r}: name the frame in it (out.####.exr, ${{frame}})"))
     return issues
@@ -271,8 +272,7 @@ def _hold(graph, name, frame, color, outcome) -> None:
     from ..nodes.structure import FitStructure
     from .shot import MODES, node_params
 
-    ctx = RenderContext(color, graph.base_dir, name, frame, graph=graph)
-    ctx.written = outcome.written
+    ctx = RenderContext(color, graph.base_dir, name, frame, graph=graph, written=outcome.written)
     MODES["frames"].structure(FitStructure(), node_params(graph, name), ctx)
     outcome.warnings += [w for w in ctx.warnings if w not in outcome.warnings]
 

@@ -34,6 +34,7 @@ import numpy as np
 from ..engine.cache import content_key
 from ..engine.graph import parse_ref
 from ..engine.params import Params
+from ..engine.plan import input_value
 from ..errors import Issue, StructureError, TrinodesError
 from .patterns import frame_path, has_frame_pattern, parse_frames
 from .substitute import frame_graph
@@ -46,7 +47,8 @@ MAX_POOLED_POINTS = 2_000_000
 
 
 def node_params(graph, name) -> Params:
-    """The resolved parameters (defaults filled in) of node ``name``.
+    """The resolved parameters (defaults filled in) of node ``name``
+    (:meth:`~trinodes.engine.node.Node.resolve`).
 
     Examples
     --------
@@ -59,23 +61,23 @@ def node_params(graph, name) -> Params:
     from ..engine import registry
 
     nd = graph.nodes[name]
-    values = {p.name: p.default for p in registry.get(nd.op).all_params()}
-    values.update(nd.params)
-    return Params(values)
+    return registry.get(nd.op).resolve(nd.params)
 
 
-def _targets(graph, name) -> dict:
-    return dict(graph.nodes[name].inputs)
+def _upstream(graph, name, frame, color):
+    """An executor of the graph of ``frame``, node ``name``'s input references and the nodes
+    they name."""
+    from ..engine.execute import Executor
+
+    g = frame_graph(graph, frame)
+    refs = dict(g.nodes[name].inputs)
+    return Executor(g, color, frame=frame), refs, sorted({parse_ref(r)[0] for r in refs.values()})
 
 
 def upstream_keys(graph, name, frame, color) -> list:
     """Content keys of node ``name``'s inputs in the graph of ``frame`` (port order)."""
-    from ..engine.execute import Executor
-
-    g = frame_graph(graph, frame)
-    refs = _targets(g, name)
-    ex = Executor(g, color, frame=frame)
-    keys = ex.keys(ex.plan(sorted({parse_ref(r)[0] for r in refs.values()})))
+    ex, refs, sources = _upstream(graph, name, frame, color)
+    keys = ex.keys(ex.plan.order(sources))
     return [f"{port}={keys[parse_ref(ref)[0]]}:{parse_ref(ref)[1] or ''}"
             for port, ref in sorted(refs.items())]
 
@@ -86,13 +88,9 @@ def upstream_values(graph, name, frame, color) -> tuple:
     The upstream of ``name`` (not ``name`` itself) is rendered from the graph of ``frame``
     through an :class:`~trinodes.engine.execute.Executor` of its own.
     """
-    from ..engine.execute import Executor
-
-    g = frame_graph(graph, frame)
-    refs = _targets(g, name)
-    ex = Executor(g, color, frame=frame)
-    result = ex.run(sorted({parse_ref(r)[0] for r in refs.values()}))
-    values = {port: ex.input_value(result.outputs, ref) for port, ref in refs.items()}
+    ex, refs, sources = _upstream(graph, name, frame, color)
+    result = ex.run(sources)
+    values = {port: input_value(result.outputs, ref) for port, ref in refs.items()}
     return values, result.warnings
 
 
@@ -210,7 +208,7 @@ class HeldMode:
                                  "key": key}
             if path:
                 held.save(path)
-                getattr(ctx, "written", []).append(path)
+                ctx.written.append(path)
         self._memo[key] = held
         while len(self._memo) > self.MEMO_SIZE:
             self._memo.popitem(last=False)
