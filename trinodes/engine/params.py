@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import Issue
+from ..names import did_you_mean
 
 __all__ = [
     "REQUIRED",
@@ -147,7 +148,8 @@ class Choice(Param):
     def check(self, value, where, ctx=None):
         if value not in self.choices:
             allowed = ", ".join(map(repr, self.choices))
-            return [Issue(where, f"{value!r} is not one of {allowed}")]
+            return [Issue(where, f"{value!r} is not one of {allowed}"
+                                 f"{did_you_mean(value, self.choices)}")]
         return []
 
     def describe(self):

@@ -34,11 +34,10 @@ from dataclasses import dataclass, field
 import networkx as nx
 
 from ..errors import NodeError, TrinodesError
-from . import registry
 from .graph import parse_ref
 from .node import RenderContext
 from .params import Params
-from .validate import build_dag, missing_file_issues
+from .validate import build_dag, missing_file_issues, node_classes
 
 __all__ = ["Plan", "NodeRun", "input_value"]
 
@@ -101,6 +100,7 @@ class Plan:
         self.color = color
         self.frame = frame
         self.dag = build_dag(graph) if dag is None else dag
+        self.classes = node_classes(graph)
         self.written = []
         self._runs = {}
         self._headers = {}
@@ -110,8 +110,7 @@ class Plan:
         """The :class:`NodeRun` of node ``name`` (made once a plan)."""
         run = self._runs.get(name)
         if run is None:
-            nd = self.graph.nodes[name]
-            cls = registry.get(nd.op)
+            nd, cls = self.graph.nodes[name], self.classes[name]
             ctx = RenderContext(self.color, self.graph.base_dir, name, self.frame,
                                 graph=self.graph, written=self.written)
             run = self._runs[name] = NodeRun(name, cls, cls(), cls.resolve(nd.params), ctx,
@@ -120,8 +119,7 @@ class Plan:
 
     def sinks(self) -> list:
         """The nodes that write something, in the graph's order."""
-        return [n for n, nd in self.graph.nodes.items()
-                if registry.get(nd.op) is not None and registry.get(nd.op).sink]
+        return [n for n, cls in self.classes.items() if cls is not None and cls.sink]
 
     def needed(self, targets=None) -> set:
         """The targets (default: the sinks) and every node they depend on."""
@@ -181,4 +179,4 @@ class Plan:
         """:func:`~trinodes.engine.validate.missing_file_issues` of the nodes a render of
         ``targets`` computes, their headers kept for the render."""
         return missing_file_issues(self.graph, self.needed(targets), probe=self.header,
-                                   frame=self.frame)
+                                   frame=self.frame, classes=self.classes)

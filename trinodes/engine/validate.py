@@ -10,7 +10,7 @@ exist are reported by :func:`missing_file_issues` (the command line checks them 
 render; a shot render leaves them to each frame, which may be skipped).
 
 Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`render_nodes`,
-:func:`color_context_for`, :func:`build_dag`.
+:func:`color_context_for`, :func:`build_dag`, :func:`node_classes`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from .node import RenderContext
 from .params import FilePath
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
-           "build_dag"]
+           "build_dag", "node_classes"]
 
 
 class _CheckContext:
@@ -72,20 +72,27 @@ def validate_graph(graph, ocio=None, context_vars=None, dag=None):
         issues.append(Issue("/color/working_space", f"{color.working_space!r} is not a "
                             "scene-linear colour space; the working space must be linear"))
     ctx = _CheckContext(color, graph.base_dir)
+    classes = node_classes(graph)
     for name, nd in graph.nodes.items():
-        issues += _node_issues(graph, name, nd, ctx)
+        issues += _node_issues(graph, name, nd, ctx, classes)
     issues += _cycle_issues(build_dag(graph) if dag is None else dag)
-    issues += _file_clash_issues(graph)
+    issues += _file_clash_issues(graph, classes)
     return issues, color
 
 
 # -- files -----------------------------------------------------------------------------------------
 
-def _file_params(graph, names=None):
+def node_classes(graph) -> dict:
+    """``{node: class}`` of the graph's nodes (``None`` for an unknown op): one registry look-up
+    a node."""
+    return {name: registry.get(nd.op) for name, nd in graph.nodes.items()}
+
+
+def _file_params(graph, classes, names=None):
     """``(node, where, param, value, path)`` of every file path set on a known node of the graph
     (or of the nodes ``names``)."""
     for name, nd in graph.nodes.items():
-        cls = registry.get(nd.op)
+        cls = classes[name]
         if cls is None or (names is not None and name not in names):
             continue
         for param in cls.all_params():
@@ -96,10 +103,10 @@ def _file_params(graph, names=None):
                     os.path.normcase(os.path.normpath(path))
 
 
-def _file_clash_issues(graph) -> list:
-    reads = {path: name for name, _, p, _, path in _file_params(graph) if p.must_exist}
+def _file_clash_issues(graph, classes) -> list:
+    reads = {path: name for name, _, p, _, path in _file_params(graph, classes) if p.must_exist}
     writes, issues = {}, []
-    for name, where, param, value, path in _file_params(graph):
+    for name, where, param, value, path in _file_params(graph, classes):
         if not param.output:
             continue
         if path in writes:
@@ -126,16 +133,18 @@ def _is_pattern(value: str) -> bool:
     return any(c in value for c in "#@%$")
 
 
-def missing_file_issues(graph, names=None, probe=None, frame=None) -> list:
+def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None) -> list:
     """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
     structure and CDL files), that do not exist, whose header does not read (the node's
     :meth:`~trinodes.engine.node.Node.probe`), or that its
     :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
     pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
     them. ``probe(name)``: the node's header (a render's :meth:`Plan.header
-    <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe."""
+    <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe.
+    ``classes``: the graph's :func:`node_classes`, when the caller has them."""
+    classes = node_classes(graph) if classes is None else classes
     issues, missing, probed = [], set(), {}
-    for name, where, param, value, path in _file_params(graph, names):
+    for name, where, param, value, path in _file_params(graph, classes, names):
         if not param.must_exist:
             continue
         if _is_pattern(value):
@@ -150,33 +159,32 @@ def missing_file_issues(graph, names=None, probe=None, frame=None) -> list:
         if where is None or name in missing:
             continue
         try:
-            (probe or _own_probe(graph, frame))(name)
+            (probe or _own_probe(graph, classes, frame))(name)
         except TrinodesError as exc:
             issues.append(Issue(where, str(exc)))
     for name, nd in graph.nodes.items():
-        cls = registry.get(nd.op)
+        cls = classes[name]
         if cls is not None and name not in missing and (names is None or name in names):
             issues += cls().check_files(cls.resolve(nd.params).values, f"/nodes/{name}",
                                         graph.base_dir)
     return issues
 
 
-def _own_probe(graph, frame):
+def _own_probe(graph, classes, frame):
     def probe(name):
-        nd = graph.nodes[name]
-        cls = registry.get(nd.op)
+        nd, cls = graph.nodes[name], classes[name]
         ctx = RenderContext(None, graph.base_dir, name, frame, graph=graph)
         return cls().probe(cls.resolve(nd.params), ctx)
     return probe
 
 
-def _node_issues(graph, name, nd, ctx) -> list:
+def _node_issues(graph, name, nd, ctx, classes) -> list:
     where = f"/nodes/{name}"
-    cls = registry.lookup(nd.op, f"{where}/op")
-    if isinstance(cls, Issue):
-        return [cls]
+    cls = classes[name]
+    if cls is None:
+        return [registry.registry().issue(nd.op, f"{where}/op")]
     issues = _param_issues(cls, nd, where, ctx)
-    issues += _input_issues(graph, cls, nd, where)
+    issues += _input_issues(graph, cls, nd, where, classes)
     if not issues:
         try:
             issues += cls().check(cls.resolve(nd.params).values, where, ctx)
@@ -201,7 +209,7 @@ def _param_issues(cls, nd, where, ctx) -> list:
     return issues
 
 
-def _input_issues(graph, cls, nd, where) -> list:
+def _input_issues(graph, cls, nd, where, classes) -> list:
     issues = []
     for port, ref in nd.inputs.items():
         spec = cls.input(port)
@@ -210,18 +218,18 @@ def _input_issues(graph, cls, nd, where) -> list:
             ports = ", ".join(p.name for p in cls.all_inputs()) or "none"
             issues.append(Issue(loc, f"{cls.op!r} has no input {port!r} (inputs: {ports})"))
             continue
-        issues += _ref_issues(graph, ref, spec, loc)
+        issues += _ref_issues(graph, ref, spec, loc, classes)
     for spec in cls.all_inputs():
         if not spec.optional and spec.name not in nd.inputs:
             issues.append(Issue(f"{where}/inputs/{spec.name}", f"missing required input ({spec.kind})"))
     return issues
 
 
-def _ref_issues(graph, ref, spec, loc) -> list:
+def _ref_issues(graph, ref, spec, loc, classes) -> list:
     src, port = parse_ref(ref)
     if src not in graph.nodes:
         return [Issue(loc, f"no node named {src!r}{did_you_mean(src, graph.nodes)}")]
-    src_cls = registry.get(graph.nodes[src].op)
+    src_cls = classes[src]
     if src_cls is None:
         return []  # reported at the source node
     out = src_cls.outputs[0] if port is None and src_cls.outputs else src_cls.output(port)

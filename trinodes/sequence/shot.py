@@ -36,6 +36,7 @@ from ..engine.graph import parse_ref
 from ..engine.params import Params
 from ..engine.plan import input_value
 from ..errors import Issue, StructureError, TrinodesError
+from ..names import NameTable
 from .patterns import frame_path, has_frame_pattern, parse_frames
 from .substitute import frame_graph
 
@@ -262,7 +263,7 @@ class TrackMode:
 
 
 #: mode name -> what the mode does (``single`` is the node's own fit).
-MODES = {"frames": HeldMode(), "track": TrackMode()}
+MODES = NameTable("mode", {"frames": HeldMode(), "track": TrackMode()})
 
 
 def mode_issues(params: dict, where: str) -> list:
