@@ -281,7 +281,8 @@ def target_3(ctx):
     transforms = []
     space = "ACEScg"
     for name in ("cct", "ev", "grade", "sat"):
-        node, p, c = ex.instance(name), ex.params_of(name), ex.context(name)
+        run = ex.plan.run(name)
+        node, p, c = run.node, run.params, run.ctx
         stub = {"image": Image(np.zeros((1, 1, 3), np.float32), space)}
         transforms.append(node.transform(stub, p, c))
         space = node.output_space(p, c, node.input_space(p, c, space))

@@ -28,7 +28,6 @@ Colour space names are compared by their canonical name (``config.getCanonicalNa
 from __future__ import annotations
 
 import copy
-import difflib
 import os
 import re
 import threading
@@ -39,6 +38,7 @@ import numpy as np
 import PyOpenColorIO as ocio
 
 from ..errors import ColorError
+from ..names import close_matches
 from .apply import apply_processor
 
 __all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
@@ -275,7 +275,7 @@ def resolve_config(cli=None, graph=None, env=os.environ):
 def _suggest(name: str, candidates) -> str:
     by_lower = {c.lower(): c for c in candidates}
     key = name.lower().strip()
-    close = difflib.get_close_matches(key, list(by_lower), n=3, cutoff=0.6)
+    close = close_matches(key, by_lower, n=3)
     if key:  # a short name is often the start of a long one ("sRGB" -> "sRGB - Display")
         close += [c for c in by_lower if c.startswith(key) and c not in close]
     close = close[:3]
