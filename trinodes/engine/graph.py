@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 from ..errors import Issue, ValidationError
 from ..names import did_you_mean
+from .refs import parse_ref
 
 __all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set", "SetText"]
 
@@ -52,12 +53,6 @@ class NodeDef:
         if self.meta is not None:
             d["meta"] = self.meta
         return d
-
-
-def parse_ref(ref: str) -> tuple:
-    """``"fit.structure"`` → ``("fit", "structure")``; ``"src"`` → ``("src", None)``."""
-    node, _, port = ref.partition(".")
-    return node, (port or None)
 
 
 class SetText(str):

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 
 from ..errors import NodeError, TrinodesError
-from .graph import parse_ref
+from .refs import parse_ref
 from .node import RenderContext
 from .params import Params
 from .validate import build_dag, missing_file_issues, node_classes

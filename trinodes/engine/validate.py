@@ -22,7 +22,7 @@ import networkx as nx
 from ..errors import ColorError, Issue, TrinodesError
 from ..names import did_you_mean
 from . import registry
-from .graph import parse_ref
+from .refs import parse_ref
 from .kinds import accepts
 from .node import RenderContext
 from .params import FilePath
