@@ -22,8 +22,8 @@ from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion, pre
 from .kinds import accepts, kind_of
 from .node import ColorNode
 from .pixels import apply_color_node, masked
-from .refs import parse_ref
 from .plan import Plan, input_value
+from .refs import parse_ref
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 
 #: Images from a streamable source with at least this many pixels are processed in strips.

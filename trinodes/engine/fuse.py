@@ -46,6 +46,7 @@ import PyOpenColorIO as ocio
 from ..color.apply import LINE_PIXELS, apply_processor
 from ..color.image import Image
 from ..names import NameTable
+from . import preview  # the module: tests replace its bake_chain
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
 
@@ -157,17 +158,13 @@ def _group_transform(executor, group, image_space):
 
 def _build_processor(executor, group, image_space):
     if is_baked(executor.plan, group):
-        from .preview import bake_chain, preview_processor
-
-        transform, space, _ = bake_chain(executor, group, image_space,
-                                         size=executor.preview_size,
-                                         shaper=executor.preview_shaper)
-        return preview_processor(transform), space
-    from .preview import PREVIEW_OPTIMIZATION
-
+        transform, space, _ = preview.bake_chain(executor, group, image_space,
+                                                 size=executor.preview_size,
+                                                 shaper=executor.preview_shaper)
+        return preview.preview_processor(transform), space
     transform, space = _group_transform(executor, group, image_space)
     fast = executor.quality == "preview"
-    return executor.color.transform_processor(transform, PREVIEW_OPTIMIZATION if fast else None), \
+    return executor.color.transform_processor(transform, preview.PREVIEW_OPTIMIZATION if fast else None), \
         space
 
 

@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 import networkx as nx
 
 from ..errors import NodeError, TrinodesError
-from .refs import parse_ref
 from .node import RenderContext
 from .params import Params
+from .refs import parse_ref
 from .validate import build_dag, missing_file_issues, node_classes
 
 __all__ = ["Plan", "NodeRun", "input_value"]

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..color.image import Image, Mask
 from ..errors import NodeError, TrinodesError
-
+from .fuse import fused_apply
 from .node import ColorNode, Node
 from .pixels import apply_color_node
 
@@ -108,8 +109,6 @@ class _StripEvaluator:
         return out
 
     def _color_strip(self, name, row, rows, memo):
-        from .fuse import fused_apply
-
         plan = self.ex.plan
         group = self.ex.fused.get(name)
         if group:
@@ -129,8 +128,6 @@ class _StripEvaluator:
 
 def _rows_of(value, row, rows):
     """Rows ``row .. row + rows`` of a whole mask or image value."""
-    from ..color.image import Image, Mask
-
     if isinstance(value, Mask):
         return Mask(value.values[row:row + rows])
     return Image(value.pixels[row:row + rows], value.colorspace, value.channels)

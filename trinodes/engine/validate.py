@@ -22,10 +22,10 @@ import networkx as nx
 from ..errors import ColorError, Issue, TrinodesError
 from ..names import did_you_mean
 from . import registry
-from .refs import parse_ref
 from .kinds import accepts
 from .node import RenderContext
 from .params import FilePath
+from .refs import parse_ref
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
            "build_dag", "node_classes"]
