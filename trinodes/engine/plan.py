@@ -104,6 +104,7 @@ class Plan:
         self.written = []
         self._runs = {}
         self._headers = {}
+        self._sizes = {}
 
     # -- nodes ---------------------------------------------------------------------------------
     def run(self, name) -> NodeRun:
@@ -160,20 +161,25 @@ class Plan:
     def size(self, name) -> tuple | None:
         """``(width, height)`` of source ``name``'s image before any pixel is read: from its
         header, else from its strip reader; ``None`` when it has neither. Errors name the node."""
+        if name in self._sizes:
+            return self._sizes[name]
         try:
             header = self.header(name)
             if header is not None:
-                return header[0], header[1]
-            run = self.run(name)
-            reader = run.node.stream_reader(run.params, run.ctx)
-            if reader is None:
-                return None
-            with reader:
-                return reader.width, reader.height
+                size = header[0], header[1]
+            else:                                   # a plugin source without a probe
+                run = self.run(name)
+                reader = run.node.stream_reader(run.params, run.ctx)
+                size = None
+                if reader is not None:
+                    with reader:
+                        size = reader.width, reader.height
         except NodeError:
             raise
         except TrinodesError as exc:
             raise NodeError(name, str(exc)) from exc
+        self._sizes[name] = size
+        return size
 
     def file_issues(self, targets=None) -> list:
         """:func:`~trinodes.engine.validate.missing_file_issues` of the nodes a render of
