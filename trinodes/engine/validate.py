@@ -95,8 +95,9 @@ def _file_params(graph, classes, names=None):
         cls = classes[name]
         if cls is None or (names is not None and name not in names):
             continue
+        params = cls.resolve(nd.params)
         for param in cls.all_params():
-            value = nd.params.get(param.name, param.default)
+            value = params[param.name]
             if isinstance(param, FilePath) and isinstance(value, str) and value:
                 path = value if os.path.isabs(value) else os.path.join(graph.base_dir, value)
                 yield name, f"/nodes/{name}/params/{param.name}", param, value, \
