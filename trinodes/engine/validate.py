@@ -183,7 +183,7 @@ def _node_issues(graph, name, nd, ctx, classes) -> list:
     where = f"/nodes/{name}"
     cls = classes[name]
     if cls is None:
-        return [registry.registry().issue(nd.op, f"{where}/op")]
+        return [registry.lookup(nd.op, f"{where}/op")]       # the issue, with close matches
     issues = _param_issues(cls, nd, where, ctx)
     issues += _input_issues(graph, cls, nd, where, classes)
     if not issues:
