@@ -54,9 +54,11 @@ def test_pinned_config_when_nothing_given():
 
 @pytest.mark.parametrize("cli, graph, env, expected", [
     (REC709, SHOT, PINNED_CONFIG, REC709),
-    (None, SHOT, REC709, SHOT),
+    (None, SHOT, REC709, REC709),
+    (None, SHOT, None, SHOT),
     (None, None, REC709, REC709),
-    (None, {"color": {"config": SHOT}}, REC709, SHOT),
+    (None, {"color": {"config": SHOT}}, REC709, REC709),
+    (None, {"color": {"config": SHOT}}, None, SHOT),
     (None, {"color": {}}, REC709, REC709),
     (None, {"nodes": {}}, None, PINNED_CONFIG),
     ("", "", "", PINNED_CONFIG),

@@ -6,14 +6,17 @@ Loads the OpenColorIO config a render uses and wraps it in a :class:`ColorContex
 object through which trinodes names colour spaces, builds processors and converts pixels.
 
 Public API: :data:`PINNED_CONFIG`, :data:`CPU_OPTIMIZATION`, :func:`resolve_config`,
-:func:`shipped_configs`, :class:`ColorContext` (``from_sources``, ``resolve_space``,
-``has_space``, ``same_space``, ``is_linear``, ``is_data``, ``map_interop_name``, ``processor``,
-``display_processor``, ``default_display_view``, ``apply``, ``convert``).
+:func:`config_override_note`, :func:`shipped_configs`, :class:`ColorContext` (``from_sources``,
+``resolve_space``, ``has_space``, ``same_space``, ``is_linear``, ``is_data``,
+``map_interop_name``, ``processor``, ``display_processor``, ``display_transform``,
+``display_view``, ``display_space``, ``default_display_view``, ``apply``, ``convert``).
 
 Config sources
 --------------
-:func:`resolve_config` takes the first given of ``--ocio`` (command line), the graph's
-``color.config`` and ``$OCIO``, else :data:`PINNED_CONFIG`. A source is one of
+:func:`resolve_config` takes the first given of ``--ocio`` (command line), ``$OCIO`` and the
+graph's ``color.config``, else :data:`PINNED_CONFIG`: as in Nuke, the environment a show sets wins
+over what a script says, and :func:`config_override_note` says so in one line when it happens. A
+source is one of
 
 - an ``ocio://`` URI of a config built into OCIO (floating names such as ``ocio://default`` are
   resolved to the versioned name they currently mean, which is what gets recorded);
@@ -41,8 +44,8 @@ import PyOpenColorIO as ocio
 from ..errors import ColorError
 from .apply import apply_processor
 
-__all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
-           "ColorContext"]
+__all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "config_override_note",
+           "shipped_configs", "ColorContext"]
 
 PINNED_CONFIG = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
 """The config used when no other is given: versioned, never the floating ``ocio://default``."""
@@ -236,8 +239,30 @@ def _graph_config(graph):
     return color.get("config") if hasattr(color, "get") else None
 
 
+def _sources(cli, graph, env):
+    return (("--ocio", cli), ("$OCIO", env.get("OCIO")), ("color.config", _graph_config(graph)),
+            ("pinned config", PINNED_CONFIG))
+
+
+def config_override_note(cli=None, graph=None, env=os.environ) -> str | None:
+    """One line saying that ``$OCIO`` overrides the graph's ``color.config``, or ``None``.
+
+    Examples
+    --------
+    >>> config_override_note(graph={"color": {"config": "trinodes://shot"}},
+    ...                      env={"OCIO": "trinodes://rec709"})
+    "$OCIO (trinodes://rec709) overrides the graph's color.config (trinodes://shot)"
+    >>> config_override_note(cli="trinodes://rec709", env={}) is None
+    True
+    """
+    graph_value, env_value = _graph_config(graph), env.get("OCIO")
+    if cli or not graph_value or not env_value or str(graph_value) == str(env_value):
+        return None
+    return f"$OCIO ({env_value}) overrides the graph's color.config ({graph_value})"
+
+
 def resolve_config(cli=None, graph=None, env=os.environ):
-    """Load the OCIO config of a render: ``--ocio`` > graph ``color.config`` > ``$OCIO`` > pinned.
+    """Load the OCIO config of a render: ``--ocio`` > ``$OCIO`` > graph ``color.config`` > pinned.
 
     Parameters
     ----------
@@ -266,9 +291,7 @@ def resolve_config(cli=None, graph=None, env=os.environ):
     >>> name, config.getCanonicalName("scene_linear")
     ('trinodes://rec709', 'Linear Rec.709 (sRGB)')
     """
-    sources = (("--ocio", cli), ("color.config", _graph_config(graph)),
-               ("$OCIO", env.get("OCIO")), ("pinned config", PINNED_CONFIG))
-    source, value = next((s, v) for s, v in sources if v)
+    source, value = next((s, v) for s, v in _sources(cli, graph, env) if v)
     return _load_config(str(value), source)
 
 
@@ -295,6 +318,8 @@ class ColorContext:
         Colour space (name, alias or role) of the linear working space.
     context_vars
         OCIO context variables (``{"SHOT": "sh010"}``) applied to every processor.
+    notes
+        One-line remarks a render reports, e.g. :func:`config_override_note`.
 
     Attributes
     ----------
@@ -312,9 +337,10 @@ class ColorContext:
     array([0.214, 0.214, 0.214], dtype=float32)
     """
 
-    def __init__(self, config, name, working_space="scene_linear", context_vars=None):
+    def __init__(self, config, name, working_space="scene_linear", context_vars=None, notes=()):
         self.config = config
         self.config_name = str(name)
+        self.notes = tuple(notes)  # one-line remarks on how the config was chosen
         self.context_vars = dict(context_vars or {})
         self.context = self._make_context(config, self.context_vars)
         # The config's id covers the variables the config itself uses; the explicit ones are
@@ -560,16 +586,16 @@ class ColorContext:
         display = self.config.getDefaultDisplay()
         return display, self.config.getDefaultView(display)
 
-    def display_processor(self, src, display=None, view=None):
-        """A cached CPU processor from ``src`` to a display/view (defaults: the config's).
+    def display_view(self, display=None, view=None) -> tuple:
+        """Check a display and view of the config (defaults: the config's default display and
+        that display's default view) and return them as ``(display, view)``.
 
         Examples
         --------
         >>> ctx = ColorContext.from_sources(env={})
-        >>> [round(v, 3) for v in ctx.display_processor("ACEScg").applyRGB([0.18, 0.18, 0.18])]
-        [0.356, 0.356, 0.356]
+        >>> ctx.display_view(view="Un-tone-mapped")
+        ('sRGB - Display', 'Un-tone-mapped')
         """
-        src = self.resolve_space(src, "src")
         display = display or self.config.getDefaultDisplay()
         displays = list(self.config.getDisplays())
         if display not in displays:
@@ -580,9 +606,43 @@ class ColorContext:
         if view not in views:
             raise ColorError(f"unknown view {view!r} of display {display!r} in config "
                              f"{self.config_name}{_suggest(view, views)}")
+        return display, view
+
+    def display_space(self, display=None, view=None) -> str:
+        """The colour space a display/view's output is in (what its pixels are tagged).
+
+        Examples
+        --------
+        >>> ColorContext.from_sources(env={}).display_space("sRGB - Display", "Raw")
+        'Raw'
+        """
+        display, view = self.display_view(display, view)
+        name = self.config.getDisplayViewColorSpaceName(display, view)
+        if name == "<USE_DISPLAY_NAME>":
+            name = display
+        return self.config.getCanonicalName(name) or name
+
+    def display_transform(self, src, display=None, view=None, looks_bypass=False):
+        """OCIO's ``DisplayViewTransform`` from ``src`` to a display/view, the view's looks
+        included unless ``looks_bypass`` (what ``oiiotool --ociodisplay`` applies)."""
+        src = self.resolve_space(src, "src")
+        display, view = self.display_view(display, view)
+        return ocio.DisplayViewTransform(src=src, display=display, view=view,
+                                         looksBypass=bool(looks_bypass))
+
+    def display_processor(self, src, display=None, view=None):
+        """A cached CPU processor from ``src`` to a display/view (defaults: the config's).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> [round(v, 3) for v in ctx.display_processor("ACEScg").applyRGB([0.18, 0.18, 0.18])]
+        [0.356, 0.356, 0.356]
+        """
+        src = self.resolve_space(src, "src")
+        display, view = self.display_view(display, view)
         key = ("display", src, display, view)
-        return self._cached(key, lambda: ocio.DisplayViewTransform(src=src, display=display,
-                                                                    view=view))
+        return self._cached(key, lambda: self.display_transform(src, display, view))
 
     # -- pixels -------------------------------------------------------------------------------
 

@@ -212,7 +212,7 @@ class Executor:
             if skipped:
                 order = self.plan([n for n in sinks if n not in skipped]) if len(skipped) < len(sinks) else []
                 keys = {n: keys[n] for n in order}
-        result = self._result = RenderResult(keys=keys)
+        result = self._result = RenderResult(keys=keys, warnings=list(self.color.notes))
         result.up_to_date = skipped
         wanted = set(targets or [])
         regions = plan_streams(self.graph, order, {n: self.instance(n) for n in order}, wanted,

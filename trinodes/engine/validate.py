@@ -39,17 +39,19 @@ class _CheckContext:
 
 
 def color_context_for(graph, ocio=None, context_vars=None):
-    """Resolve the graph's OCIO config and working space (``--ocio`` > graph > ``$OCIO`` > pinned)."""
-    from ..color.config import ColorContext, resolve_config
+    """Resolve the graph's OCIO config and working space (``--ocio`` > ``$OCIO`` > graph > pinned)."""
+    from ..color.config import ColorContext, config_override_note, resolve_config
 
     graph_cfg = graph.color.get("config")
     if graph_cfg and "://" not in graph_cfg and not os.path.isabs(graph_cfg):
         graph_cfg = os.path.join(graph.base_dir, graph_cfg)
     config, name = resolve_config(cli=ocio, graph=graph_cfg)
+    note = config_override_note(cli=ocio, graph=graph_cfg)
     variables = dict(graph.color.get("context", {}))
     variables.update(context_vars or {})
     working = graph.color.get("working_space", "scene_linear")
-    return ColorContext(config, name, working_space=working, context_vars=variables)
+    return ColorContext(config, name, working_space=working, context_vars=variables,
+                        notes=[note] if note else [])
 
 
 def validate_graph(graph, ocio=None, context_vars=None):
