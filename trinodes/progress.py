@@ -1,11 +1,12 @@
 """
-Render progress on the terminal
-===============================
+Render progress
+===============
 
-A progress bar on stderr while a render runs, when stderr is a terminal; otherwise a single
-summary line at the end; nothing when quiet.
+A progress bar on stderr while a render runs when stderr is a terminal; otherwise (a render farm's
+log file) timestamped progress lines: one per frame of a shot, and one each 10 % of a single
+frame's nodes. Then one summary line. Nothing at all when quiet.
 
-Public API: :class:`Progress`.
+Public API: :class:`Progress`, :data:`LOG_LEVELS`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,16 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "LOG_LEVELS"]
+
+#: Log levels of the command line, least verbose first: ``error`` is ``--quiet`` (errors only),
+#: ``warning`` adds warnings, ``info`` (the default) progress, the summary and the written files,
+#: ``debug`` (``--verbose``) per-node timings and the colour set-up.
+LOG_LEVELS = ("error", "warning", "info", "debug")
+
+
+def _stamp() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S")
 
 
 class Progress:
@@ -26,7 +36,9 @@ class Progress:
     quiet
         Write nothing at all.
     interactive
-        Draw a live bar; default: whether ``stream`` is a terminal.
+        Draw a live bar; default: whether ``stream`` is a terminal. Otherwise each step that is a
+        frame (its label starts with ``"frame"``), and the first step past each tenth of the
+        total, is a timestamped line.
 
     Examples
     --------
@@ -34,7 +46,10 @@ class Progress:
     >>> out = io.StringIO()
     >>> p = Progress(out)
     >>> p(0, 2, "fit"); p(1, 2, "write"); p.finish("2 nodes")
-    >>> out.getvalue().startswith("rendered 2 nodes in ")
+    >>> lines = out.getvalue().splitlines()
+    >>> [line.split(" ", 1)[1] for line in lines[:2]]
+    ['progress   0% 0/2 fit', 'progress  50% 1/2 write']
+    >>> lines[-1].startswith("rendered 2 nodes in ")
     True
     """
 
@@ -45,10 +60,22 @@ class Progress:
         self.interactive = (not quiet) and (isatty() if interactive is None else interactive)
         self.start = time.perf_counter()
         self._width = 0
+        self._decile = -1
 
     def __call__(self, done: int, total: int, label: str = "") -> None:
-        if not self.interactive:
+        if self.quiet:
             return
+        if self.interactive:
+            self._bar(done, total, label)
+            return
+        decile = 10 * done // max(total, 1)
+        if decile > self._decile or label.startswith("frame"):
+            self._decile = max(decile, self._decile)
+            percent = 100 * done // max(total, 1)
+            self.stream.write(f"{_stamp()} progress {percent:3d}% {done}/{total} {label}\n")
+            self.stream.flush()
+
+    def _bar(self, done, total, label):
         width = 30
         filled = int(width * done / max(total, 1))
         line = f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label}"[:120]

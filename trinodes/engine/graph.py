@@ -41,6 +41,7 @@ class NodeDef:
     inputs: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
     meta: dict | None = None
+    key_order: tuple = field(default=(), compare=False, repr=False)  # keys as loaded
 
     def to_dict(self) -> dict:
         d = {"op": self.op}
@@ -50,7 +51,26 @@ class NodeDef:
             d["params"] = dict(self.params)
         if self.meta is not None:
             d["meta"] = self.meta
-        return d
+        return _in_order(d, self.key_order)
+
+
+def _layout(value, indent: str) -> str:
+    """JSON text of ``value``: objects one key a line, lists of plain values on one line."""
+    inner = indent + "  "
+    if isinstance(value, dict) and value:
+        items = (f"{inner}{json.dumps(str(k), ensure_ascii=False)}: {_layout(v, inner)}"
+                 for k, v in value.items())
+        return "{\n" + ",\n".join(items) + f"\n{indent}}}"
+    if isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value):
+        return "[\n" + ",\n".join(inner + _layout(v, inner) for v in value) + f"\n{indent}]"
+    return json.dumps(value, ensure_ascii=False, separators=(", ", ": "))
+
+
+def _in_order(d: dict, order) -> dict:
+    """``d`` with the keys of ``order`` first, in that order (a file saves as it was loaded)."""
+    first = {k: d[k] for k in order if k in d}
+    first.update((k, v) for k, v in d.items() if k not in first)
+    return first
 
 
 def parse_ref(ref: str) -> tuple:
@@ -112,6 +132,7 @@ class Graph:
         self.color: dict = dict(color or {})
         self.extra: dict = dict(extra or {})
         self.path: str | None = path
+        self.key_order: tuple = ()  # top-level keys as loaded, kept when saving
         from .cache import MemoryCache
 
         self._cache = MemoryCache()  # content key -> outputs, reused across renders
@@ -157,7 +178,9 @@ class Graph:
         if issues:
             raise ValidationError(issues, source)
         extra = {k: v for k, v in data.items() if k not in ("trinodes_graph", "color", "nodes")}
-        return cls(nodes, color if isinstance(color, dict) else {}, extra, source)
+        graph = cls(nodes, color if isinstance(color, dict) else {}, extra, source)
+        graph.key_order = tuple(data)
+        return graph
 
     @classmethod
     def loads(cls, text: str, source: str | None = None) -> "Graph":
@@ -190,13 +213,39 @@ class Graph:
             d["color"] = dict(self.color)
         d["nodes"] = {name: node.to_dict() for name, node in self.nodes.items()}
         d.update(self.extra)
-        return d
+        return _in_order(d, self.key_order)
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, sort_keys=False)
+        """The graph file's text in its one canonical layout: keys in the order they were loaded
+        (at every level), 2-space indent, a list of plain values on one line, UTF-8 text
+        (``save`` adds the final newline); a file in that layout loads and saves byte for byte.
+
+        Examples
+        --------
+        >>> g = Graph()
+        >>> _ = g.add("ev", "exposure", stops=1.0)
+        >>> print(Graph.loads('{"meta": {"by": "me"}, "trinodes_graph": 1, "nodes": '
+        ...                   '{"g": {"op": "cdl", "params": {"slope": [1, 1.1, 1]}}}}').to_json())
+        {
+          "meta": {
+            "by": "me"
+          },
+          "trinodes_graph": 1,
+          "nodes": {
+            "g": {
+              "op": "cdl",
+              "params": {
+                "slope": [1, 1.1, 1]
+              }
+            }
+          }
+        }
+        """
+        return _layout(self.to_dict(), "")
 
     def save(self, path) -> None:
-        """Write the graph file atomically (temporary file beside it, then rename)."""
+        """Write the graph file atomically (temporary file beside it, then rename), in the
+        canonical layout of :meth:`to_json` with a final newline."""
         from ..color.atomic import atomic_write_text
 
         atomic_write_text(os.fspath(path), self.to_json() + "\n")
@@ -364,4 +413,4 @@ def _node_from_dict(name, nd):
     meta = nd.get("meta")
     if issues:
         return None, issues
-    return NodeDef(op, dict(inputs), dict(params), meta), []
+    return NodeDef(op, dict(inputs), dict(params), meta, tuple(nd)), []
