@@ -163,7 +163,8 @@ class Executor:
                 order = plan.order([n for n in sinks if n not in skipped]) \
                     if len(skipped) < len(sinks) else []
                 keys = {n: keys[n] for n in order}
-        result = self.result = RenderResult(keys=keys, written=plan.written)
+        result = self.result = RenderResult(keys=keys, written=plan.written,
+                                            warnings=list(self.color.notes))
         result.up_to_date = skipped
         wanted = set(targets or [])
         regions = plan_streams(plan, order, wanted, self._can_stream)
