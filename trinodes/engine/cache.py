@@ -14,7 +14,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections import OrderedDict
+
+from ..files import atomic_write_text, stat_identity
+from .kinds import codec, kind_of
 
 __all__ = ["MemoryCache", "content_key", "value_nbytes"]
 
@@ -85,7 +89,9 @@ class DiskCache:
     Two kinds of entry, both plain JSON (never pickles):
 
     - the outputs of nodes that are expensive and small (``Node.disk_cache = True``, e.g. a fitted
-      structure), so a later render, even in another process, does not recompute them;
+      structure), so a later render, even in another process, does not recompute them; values
+      of a kind registered with a codec (:func:`~trinodes.engine.kinds.register_kind`), each
+      stored with its kind's name;
     - a record for each sink (``write``) of the files it wrote and their size and time, so that
       re-rendering an unchanged graph skips sinks whose files are still as written, and with them
       everything upstream.
@@ -99,14 +105,10 @@ class DiskCache:
     """
 
     def __init__(self, folder: str):
-        import os
-
         self.folder = os.path.abspath(folder)
         os.makedirs(self.folder, exist_ok=True)
 
     def _path(self, key: str, kind: str) -> str:
-        import os
-
         return os.path.join(self.folder, f"{key}.{kind}.json")
 
     def _read(self, key, kind):
@@ -117,48 +119,41 @@ class DiskCache:
             return None
 
     def _write(self, key, kind, data) -> None:
-        from ..color.atomic import atomic_write_text
-
         atomic_write_text(self._path(key, kind), json.dumps(data))
 
     # -- node outputs --------------------------------------------------------------------------
     def get(self, key):
-        """Outputs stored under ``key`` (structures only), or ``None``."""
+        """Outputs stored under ``key``, or ``None``."""
         data = self._read(key, "outputs")
         if not isinstance(data, dict):
             return None
-        from ..method.structure import Structure
-
         try:
-            return {port: Structure.from_dict(value) for port, value in data.items()}
-        except Exception:  # a damaged entry is a miss, never an error
+            return {port: codec(entry["kind"]).decode(entry["value"])
+                    for port, entry in data.items()}
+        except Exception:  # a damaged entry, or one of a kind not registered, is a miss
             return None
 
     def put(self, key, outputs: dict) -> bool:
-        """Store outputs that are all structures; returns whether they were stored."""
-        from ..method.structure import Structure
-
-        if not outputs or not all(isinstance(v, Structure) for v in outputs.values()):
+        """Store outputs whose kinds all have a codec; returns whether they were stored."""
+        kinds = {}
+        for port, value in outputs.items():
+            try:
+                kinds[port] = kind_of(value)
+            except TypeError:
+                return False
+        if not outputs or any(codec(k) is None for k in kinds.values()):
             return False
-        self._write(key, "outputs", {port: v.to_dict() for port, v in outputs.items()})
+        self._write(key, "outputs", {port: {"kind": kinds[port],
+                                            "value": codec(kinds[port]).encode(value)}
+                                     for port, value in outputs.items()})
         return True
 
     # -- sinks ---------------------------------------------------------------------------------
-    @staticmethod
-    def _identity(path):
-        import os
-
-        try:
-            st = os.stat(path)
-        except OSError:
-            return None
-        return [st.st_size, st.st_mtime_ns]
-
     def record_sink(self, key: str, paths) -> None:
         """Remember that the sink with ``key`` wrote ``paths`` (as they are now)."""
-        self._write(key, "sink", {p: self._identity(p) for p in paths})
+        self._write(key, "sink", {p: stat_identity(p) for p in paths})
 
     def sink_is_current(self, key: str) -> bool:
         """Whether a sink with ``key`` already wrote files that are still unchanged."""
         data = self._read(key, "sink")
-        return bool(data) and all(self._identity(p) == ident for p, ident in data.items())
+        return bool(data) and all(stat_identity(p) == ident for p, ident in data.items())

@@ -2,24 +2,27 @@
 Node registry
 =============
 
-Maps op names to node classes. Built-in nodes register on import of :mod:`trinodes.nodes`;
+Maps op names to node classes. The engine names no node: on the first look-up the package façade
+(:func:`trinodes.load_builtin_nodes`) loads the built-in nodes, which register themselves, and
 third-party packages add nodes through the entry-point group ``trinodes.nodes`` (an entry point may
 name a module, a node class or a list of node classes). A plugin that fails to load is a
 :class:`~trinodes.errors.PluginWarning`, never a crash.
 
-Public API: :func:`register`, :func:`get`, :func:`ops`, :func:`suggest`, :func:`load_plugins`,
-:data:`ENTRY_POINT_GROUP`.
+Public API: :func:`register`, :func:`unregister`, :func:`get`, :func:`ops`, :func:`suggest`,
+:func:`load_plugins`, :data:`ENTRY_POINT_GROUP`.
 """
 
 from __future__ import annotations
 
 import difflib
+import types
 import warnings
+from importlib.metadata import entry_points
 
 from ..errors import PluginWarning
 from .node import Node
 
-__all__ = ["register", "get", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP", "registry"]
+__all__ = ["register", "unregister", "get", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP", "registry"]
 
 ENTRY_POINT_GROUP = "trinodes.nodes"
 _REGISTRY: dict = {}
@@ -47,10 +50,25 @@ def register(cls):
     return cls
 
 
+def unregister(op: str) -> None:
+    """Remove the node class registered under ``op`` (no error when there is none).
+
+    Examples
+    --------
+    >>> unregister("example_identity"); get("example_identity") is None
+    True
+    """
+    _REGISTRY.pop(op, None)
+
+
 def _ensure_loaded():
     if not _loaded["builtins"]:
         _loaded["builtins"] = True
-        import trinodes.nodes  # noqa: F401  (registers the built-in nodes)
+        # the façade, at the top of the package, says where the built-in nodes are: the engine
+        # below it names none (a function-level import: the façade imports the engine lazily)
+        import trinodes
+
+        trinodes.load_builtin_nodes()
     if not _loaded["plugins"]:
         _loaded["plugins"] = True
         load_plugins()
@@ -79,8 +97,6 @@ def suggest(op: str) -> list:
 
 def load_plugins(group: str = ENTRY_POINT_GROUP) -> list:
     """Load node plugins from entry points; return the names loaded. Broken ones only warn."""
-    from importlib.metadata import entry_points
-
     loaded = []
     for ep in entry_points(group=group):
         try:
@@ -98,8 +114,6 @@ def load_plugins(group: str = ENTRY_POINT_GROUP) -> list:
 
 
 def _node_classes(obj) -> list:
-    import types
-
     if isinstance(obj, type) and issubclass(obj, Node):
         return [obj]
     if isinstance(obj, (list, tuple)):

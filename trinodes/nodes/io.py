@@ -4,7 +4,7 @@ Image input and output nodes
 
 ``read`` brings a file into the graph's working space; ``write`` converts to the file's colour space
 and writes it atomically, with the rendering graph in its metadata. Either path may be a frame
-pattern (``plate.####.exr``, ``plate.%04d.exr``; :mod:`trinodes.sequence.patterns`), expanded with
+pattern (``plate.####.exr``, ``plate.%04d.exr``; :mod:`trinodes.frames`), expanded with
 the render's frame.
 
 Public API (ops): ``read``, ``write``.
@@ -15,26 +15,19 @@ from __future__ import annotations
 import json
 import os
 
+from ..color.io import StripReader, StripWriter, check_output, probe_image, read_image
 from ..engine import IMAGE, REQUIRED, Choice, ColorSpace, FilePath, Input, Node, Output, String, register
 from ..engine.params import Params
+from ..errors import ImageIOError, Issue
+from ..files import file_identity
+from ..frames import frame_path
 
-__all__ = ["Read", "Write", "file_identity", "frame_file"]
+__all__ = ["Read", "Write", "frame_file"]
 
 
 def frame_file(p, ctx) -> str:
     """The node's ``path`` resolved against the graph folder, its frame pattern expanded."""
-    from ..sequence.patterns import frame_path
-
     return frame_path(ctx.path(p.path), ctx.frame)
-
-
-def file_identity(path: str) -> str:
-    """Size and modification time of a file, so an edited input is never served from a cache."""
-    try:
-        st = os.stat(path)
-    except OSError:
-        return f"{path}|missing"
-    return f"{os.path.abspath(path)}|{st.st_size}|{st.st_mtime_ns}"
 
 
 @register
@@ -57,8 +50,6 @@ class Read(Node):
     )
 
     def key_extra(self, p, ctx):
-        from ..errors import ImageIOError
-
         try:
             return file_identity(frame_file(p, ctx))
         except ImageIOError:  # a pattern without a frame: compute reports it, with the node
@@ -69,9 +60,6 @@ class Read(Node):
         return int(p.part) if p.part.isdigit() else (p.part or None)
 
     def check_files(self, params, where, base_dir):
-        from ..color.io import probe_image
-        from ..errors import ImageIOError, Issue
-
         path = params["path"]
         if any(c in path for c in "#@%$"):
             return []                                  # a frame pattern: each frame's render
@@ -82,14 +70,10 @@ class Read(Node):
         return []
 
     def compute(self, inputs, p, ctx):
-        from ..color.io import read_image
-
         return {"image": read_image(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
                                     part=self._part(p))}
 
     def stream_reader(self, p, ctx):
-        from ..color.io import StripReader
-
         return StripReader(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
                            part=self._part(p))
 
@@ -119,9 +103,6 @@ class Write(Node):
     )
 
     def check(self, params, where, ctx):
-        from ..color.io import check_output
-        from ..errors import Issue
-
         bit_depth = None if params["bit_depth"] == "auto" else params["bit_depth"]
         problems = check_output(params["path"], bit_depth, params["compression"] or None)
         return [Issue(f"{where}/params/{field}", message) for field, message in problems.items()]
@@ -141,8 +122,6 @@ class Write(Node):
         return {}
 
     def stream_writer(self, inputs, p, ctx, first_strip, width, height):
-        from ..color.io import StripWriter
-
         x, y = first_strip.data_window[:2]
         merged = dict(first_strip.metadata)
         merged.update(self._metadata(ctx))

@@ -33,9 +33,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..color.image import Mask
-from ..engine import (IMAGE, MASK, STRUCTURE, Bool, Choice, Float, Input, JSONValue, Node,
+from ..engine import (IMAGE, MASK, Bool, Choice, Float, Input, JSONValue, Node,
                       Output, String, Vector, register)
 from ..errors import Issue, NodeError
+from .kinds import STRUCTURE
 from .structure import check_structure_space
 from .structure import linear_rgb
 

@@ -13,7 +13,8 @@ matplotlib is imported only when the node runs, so loading the nodes never impor
 
 from __future__ import annotations
 
-from ..engine import IMAGE, REQUIRED, STRUCTURE, Bool, FilePath, Input, Int, Node, String, register
+from ..engine import IMAGE, REQUIRED, Bool, FilePath, Input, Int, Node, String, register
+from .kinds import STRUCTURE
 from ..errors import Issue, StructureError
 
 __all__ = ["PlotCloud"]

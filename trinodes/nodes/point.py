@@ -53,7 +53,7 @@ import PyOpenColorIO as ocio
 
 from ..engine import Choice, ColorNode, FilePath, Float, JSONValue, String, Vector, register
 from ..errors import ColorError, Issue
-from .io import file_identity
+from ..files import file_identity
 
 __all__ = ["TransformNode", "Exposure", "CDL", "Saturation", "Contrast", "Grade", "Clamp",
            "luma_weights", "CDL_STYLES"]

@@ -16,14 +16,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine import (IMAGE, MASK, REQUIRED, STRUCTURE, Bool, Choice, ColorNode, ColorSpace,
+from ..engine import (IMAGE, MASK, REQUIRED, Bool, Choice, ColorNode, ColorSpace,
                       FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, String,
                       Vector, register)
 from ..errors import Issue, StructureError
-from .io import file_identity
+from ..files import file_identity
+from .kinds import STRUCTURE
 
 __all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
-           "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space"]
+           "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space",
+           "SHOT_MODES", "mode_issues"]
+
+#: ``fit_structure``'s shot modes besides ``single``, mode name -> what the mode does
+#: (``issues``, ``key_extra``, ``structure``). They render the node's upstream at other frames,
+#: which is the shot layer's work: :mod:`trinodes.sequence.shot` fills this table, and
+#: :func:`trinodes.load_builtin_nodes` imports it with the nodes.
+SHOT_MODES: dict = {}
+
+
+def mode_issues(params: dict, where: str) -> list:
+    """Validation issues of ``fit_structure``'s shot parameters for its ``mode``."""
+    mode = SHOT_MODES.get(params.get("mode"))
+    return [] if mode is None else mode.issues(params, where)
 
 
 def linear_rgb(image, ctx) -> np.ndarray:
@@ -136,16 +150,12 @@ class FitStructure(Node):
     )
 
     def check(self, params, where, ctx):
-        from ..sequence.shot import mode_issues
-
         return mode_issues(params, where)
 
     def key_extra(self, p, ctx):
         if p.mode == "single":
             return ""
-        from ..sequence.shot import MODES
-
-        return MODES[p.mode].key_extra(self, p, ctx)
+        return SHOT_MODES[p.mode].key_extra(self, p, ctx)
 
     @staticmethod
     def _weights(image, mask, ctx, rows=None):
@@ -173,9 +183,7 @@ class FitStructure(Node):
 
     def compute(self, inputs, p, ctx):
         if p.mode != "single":
-            from ..sequence.shot import MODES
-
-            return {"structure": MODES[p.mode].structure(self, p, ctx)}
+            return {"structure": SHOT_MODES[p.mode].structure(self, p, ctx)}
         image = inputs["image"]
         weights = self._weights(image, inputs.get("weights"), ctx)
         structure = self._fit(linear_rgb(image, ctx), weights, p, ctx, p.min_chroma)

@@ -263,14 +263,9 @@ class TrackMode:
         return tracked
 
 
-#: mode name -> what the mode does (``single`` is the node's own fit).
-MODES = {"frames": HeldMode(), "track": TrackMode()}
-
-
-def mode_issues(params: dict, where: str) -> list:
-    """Validation issues of ``fit_structure``'s shot parameters for its ``mode``."""
-    mode = MODES.get(params.get("mode"))
-    return [] if mode is None else mode.issues(params, where)
+#: mode name -> what the mode does (``single`` is the node's own fit): the node's table, filled here.
+MODES = SHOT_MODES
+MODES.update({"frames": HeldMode(), "track": TrackMode()})
 
 
 class ShotAccumulator:

@@ -11,6 +11,15 @@ negative frame is padded like printf's ``%04d`` (the sign counts: ``####`` gives
 Frame ranges are written as on Nuke's and most render managers' command lines: ``1001-1100``,
 ``1001-1100x2`` (every second frame), ``1,5,10-20`` (a list of items), or a single frame.
 
+Both go through `fileseq <https://github.com/justinfx/fileseq>`_, the VFX pipelines' library: a
+token's width is ``fileseq.getPaddingNum`` in its ``PAD_STYLE_HASH1`` style (one digit per ``#``),
+range items are ``fileseq.FrameSet`` ranges and :func:`format_frames` is
+``FrameSet.framesToFrameRange``. Two things stay here because fileseq does not express them:
+fileseq's ``FileSequence`` takes one frame token, in the file name, while a path here may hold
+several (``v##/plate.####.exr``, all the same frame), so tokens are found and replaced here; and
+fileseq's ranges accept more than this syntax (descending ``1010-1001``, ``y`` and ``:`` steps), so
+each item is checked against it first, with a located message, before fileseq reads it.
+
 Public API: :func:`has_frame_pattern`, :func:`expand_frame`, :func:`frame_path`,
 :func:`scan_frames`, :func:`parse_frames`, :func:`format_frames`, :data:`MAX_FRAMES`.
 """
@@ -20,13 +29,16 @@ from __future__ import annotations
 import glob
 import re
 
-from ..errors import ImageIOError, Issue, ValidationError
+import fileseq
+
+from .errors import ImageIOError, Issue, ValidationError
 
 __all__ = ["has_frame_pattern", "expand_frame", "frame_path", "scan_frames", "parse_frames",
            "format_frames", "MAX_FRAMES"]
 
 #: A frame token: a run of ``#``, a run of ``@``, or printf's ``%d`` / ``%0Nd``.
 _TOKEN = re.compile(r"#+|@+|%(0?\d*)d")
+#: One item of a range in this syntax (a subset of fileseq's).
 _ITEM = re.compile(r"^(-?\d+)(?:-(-?\d+)(?:x(\d+))?)?$")
 
 #: The most frames one range may hold (a typo like ``1-100000000`` is an error, not a hang).
@@ -35,10 +47,7 @@ MAX_FRAMES = 1_000_000
 
 def _width(match) -> int:
     """Digits a token pads to: one per ``#``/``@``, N for ``%0Nd``, none for ``%d``."""
-    text = match.group(0)
-    if text[0] in "#@":
-        return len(text)
-    return int(match.group(1) or 0)
+    return fileseq.getPaddingNum(match.group(0), pad_style=fileseq.PAD_STYLE_HASH1)
 
 
 def has_frame_pattern(path) -> bool:
@@ -121,7 +130,7 @@ def scan_frames(path: str) -> list:
     return sorted(frames)
 
 
-def _item_frames(item: str, where: str) -> range:
+def _item_frames(item: str, where: str):
     m = _ITEM.match(item)
     if m is None:
         raise ValidationError([Issue(where, f"{item!r} is not a frame, START-END or "
@@ -135,7 +144,7 @@ def _item_frames(item: str, where: str) -> range:
         raise ValidationError([Issue(where, f"{item!r} has a step below 1")])
     if (end - start) // step + 1 > MAX_FRAMES:
         raise ValidationError([Issue(where, f"{item!r} holds more than {MAX_FRAMES} frames")])
-    return range(start, end + 1, step)
+    return fileseq.FrameSet(item)
 
 
 def parse_frames(text, where: str = "--frames") -> list:
@@ -178,19 +187,5 @@ def format_frames(frames) -> str:
     >>> format_frames([1001, 1002, 1003, 1007]), format_frames([1, 3, 5, 7]), format_frames([])
     ('1001-1003,1007', '1-7x2', '')
     """
-    frames = sorted(set(int(f) for f in frames))
-    items, i = [], 0
-    while i < len(frames):
-        j = i + 1
-        step = frames[j] - frames[i] if j < len(frames) else 1
-        while j < len(frames) and frames[j] - frames[j - 1] == step:
-            j += 1
-        run = frames[i:j]
-        if len(run) >= 3 or (len(run) == 2 and step == 1):
-            items.append(f"{run[0]}-{run[-1]}" + (f"x{step}" if step != 1 else ""))
-        else:
-            run = run[:1]
-            j = i + 1
-            items.append(str(run[0]))
-        i = j
-    return ",".join(items)
+    return fileseq.FrameSet.framesToFrameRange(sorted({int(f) for f in frames}), sort=False,
+                                               compress=False)

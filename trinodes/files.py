@@ -1,12 +1,14 @@
 """
-Atomic file replacement
-=======================
+Files: atomic replacement and identity
+======================================
 
 Outputs are written to a temporary file beside the target (same extension, so writers that pick a
 format by extension still work) and renamed over it only when complete: a failed render never leaves
-a partial file nor destroys an existing one.
+a partial file nor destroys an existing one. A file's *identity* (its size and modification time)
+goes into content keys and cache records, so an edited input is never served from a cache.
 
-Public API: :func:`atomic_path`, :func:`atomic_write_text`.
+Public API: :func:`atomic_path`, :func:`atomic_write_text`, :func:`temp_name`,
+:func:`file_identity`, :func:`stat_identity`.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import contextlib
 import os
 import uuid
 
-__all__ = ["atomic_path", "atomic_write_text", "temp_name"]
+__all__ = ["atomic_path", "atomic_write_text", "temp_name", "file_identity", "stat_identity"]
 
 
 def temp_name(path: str) -> str:
@@ -59,3 +61,33 @@ def atomic_write_text(path: str, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+
+
+def file_identity(path: str) -> str:
+    """Path, size and modification time of a file as one text (``PATH|missing`` when absent).
+
+    Examples
+    --------
+    >>> file_identity("/no/such/file")
+    '/no/such/file|missing'
+    """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return f"{path}|missing"
+    return f"{os.path.abspath(path)}|{st.st_size}|{st.st_mtime_ns}"
+
+
+def stat_identity(path: str):
+    """``[size, mtime_ns]`` of a file, or ``None`` when it cannot be read (a JSON-able record).
+
+    Examples
+    --------
+    >>> stat_identity("/no/such/file") is None
+    True
+    """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return [st.st_size, st.st_mtime_ns]
