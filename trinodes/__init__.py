@@ -33,6 +33,7 @@ def load_builtin_nodes() -> None:
     """
     # function-level: the façade stays light (no networkx, numba or OCIO until a node is used)
     from . import nodes  # noqa: F401  (the built-in nodes register themselves)
+    from .viz import nodes as _viz_nodes  # noqa: F401  (plot_cloud, with the drawing code)
     from .sequence import shot  # noqa: F401  (fit_structure's frames and track modes)
 
 

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import PyOpenColorIO as ocio
 
-from .color.atomic import atomic_path
+from .files import atomic_path
 from .errors import Issue, ValidationError
 
 __all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",

@@ -65,7 +65,7 @@ from functools import lru_cache
 import numpy as np
 import OpenImageIO as oiio
 
-from trinodes.color.atomic import temp_name
+from trinodes.files import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
 from trinodes.color.image import Image
 from trinodes.errors import ColorError, ImageIOError

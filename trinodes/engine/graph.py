@@ -197,7 +197,7 @@ class Graph:
 
     def save(self, path) -> None:
         """Write the graph file atomically (temporary file beside it, then rename)."""
-        from ..color.atomic import atomic_write_text
+        from ..files import atomic_write_text
 
         atomic_write_text(os.fspath(path), self.to_json() + "\n")
         self.path = os.fspath(path)

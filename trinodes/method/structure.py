@@ -484,7 +484,7 @@ class Structure:
 
         The structure is validated as a target first, so a file on disk is always readable.
         """
-        from trinodes.color.atomic import atomic_write_text
+        from trinodes.files import atomic_write_text
 
         self.validate("target")
         text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"

@@ -24,7 +24,7 @@ Examples
 
 from __future__ import annotations
 
-from .patterns import expand_frame, format_frames, has_frame_pattern, parse_frames
+from ..frames import expand_frame, format_frames, has_frame_pattern, parse_frames
 
 __all__ = ["render_frames", "render_frames_dask", "frame_graph", "parse_frames", "format_frames",
            "expand_frame", "has_frame_pattern", "track_shot", "ShotResult"]

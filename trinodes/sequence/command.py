@@ -18,7 +18,7 @@ import os
 import sys
 
 from ..errors import Issue, ValidationError
-from .patterns import parse_frames
+from ..frames import parse_frames
 from .render import skipped_summary
 
 __all__ = ["render_shot", "quality_options", "report", "EXIT_SKIPPED_FRAMES"]

@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 from ..errors import FrameError, Issue, TrinodesError, ValidationError
-from .patterns import format_frames
+from ..frames import format_frames
 
 __all__ = ["FrameJob", "FrameOutcome", "ShotResult", "ShotPlan", "PrepareOutcome", "render_frame",
            "prepare_shot", "gather", "skipped_summary", "with_threads", "budget"]
@@ -193,7 +193,7 @@ class ShotPlan:
 
 
 def _output_path(value, frame):
-    from .patterns import expand_frame, has_frame_pattern
+    from ..frames import expand_frame, has_frame_pattern
 
     return expand_frame(value, frame) if has_frame_pattern(value) else value
 

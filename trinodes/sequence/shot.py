@@ -35,7 +35,7 @@ from ..engine.cache import content_key
 from ..engine.graph import parse_ref
 from ..engine.params import Params
 from ..errors import Issue, StructureError, TrinodesError
-from .patterns import frame_path, has_frame_pattern, parse_frames
+from ..frames import frame_path, has_frame_pattern, parse_frames
 from .substitute import frame_graph
 
 __all__ = ["MODES", "HeldMode", "TrackMode", "mode_issues", "upstream_values", "upstream_keys",
@@ -241,7 +241,7 @@ class TrackMode:
         return frame_path(ctx.path(p.structures), ctx.frame, field="structures")
 
     def key_extra(self, node, p, ctx) -> str:
-        from ..nodes.io import file_identity
+        from ..files import file_identity
 
         if ctx.frame is None:
             return "no frame"

@@ -28,7 +28,7 @@ import re
 
 from ..engine import registry
 from ..engine.params import FilePath
-from .patterns import expand_frame, has_frame_pattern
+from ..frames import expand_frame, has_frame_pattern
 
 __all__ = ["frame_graph", "template_graph", "frame_overrides", "substitute_frame",
            "is_sequence_graph", "SELF_EXPANDING", "TEMPLATE_KEY"]

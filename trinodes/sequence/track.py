@@ -29,7 +29,7 @@ import numpy as np
 from ..engine.node import RenderContext
 from ..engine.params import Params
 from ..errors import FrameError, TrinodesError
-from .patterns import format_frames, frame_path
+from ..frames import format_frames, frame_path
 from .shot import TrackMode, node_params, upstream_values
 from .substitute import frame_graph, template_graph
 

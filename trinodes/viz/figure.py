@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 
-from ..color.atomic import atomic_path
+from ..files import atomic_path
 from ..errors import ImageIOError
 
 __all__ = ["new_figure", "figure_pixels", "write_png", "DPI", "MAX_SIDE"]

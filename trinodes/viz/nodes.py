@@ -8,14 +8,19 @@ command inside a graph.
 
 Public API (ops): ``plot_cloud``.
 
-matplotlib is imported only when the node runs, so loading the nodes never imports it.
+It lives with the drawing code it runs, above the other nodes; :func:`trinodes.load_builtin_nodes`
+registers it with them. matplotlib is imported only when the node runs, so loading the nodes never
+imports it.
 """
 
 from __future__ import annotations
 
 from ..engine import IMAGE, REQUIRED, Bool, FilePath, Input, Int, Node, String, register
-from .kinds import STRUCTURE
 from ..errors import Issue, StructureError
+from ..nodes.kinds import STRUCTURE
+from ..nodes.structure import check_structure_space
+from .cloud import DEFAULT_SIZE, DEFAULT_SIZE_TARGET, plot_cloud
+from .images import display_function, image_cloud
 
 __all__ = ["PlotCloud"]
 
@@ -61,10 +66,6 @@ class PlotCloud(Node):
         return []
 
     def compute(self, inputs, p, ctx):
-        from ..viz.cloud import DEFAULT_SIZE, DEFAULT_SIZE_TARGET, plot_cloud
-        from ..viz.images import display_function, image_cloud
-        from .structure import check_structure_space
-
         structure, target = inputs.get("structure"), inputs.get("target")
         if target is not None and structure is None:
             raise StructureError("a target needs the structure it is moved from "
