@@ -44,8 +44,14 @@ from dataclasses import dataclass, field
 
 import PyOpenColorIO as ocio
 
-from .files import atomic_path
+from .engine import registry
+from .engine.execute import Executor
+from .engine.graph import parse_ref
+from .engine.node import ColorNode
+from .engine.preview import SHAPERS, bake_chain, shaper_for
 from .errors import Issue, ValidationError
+from .files import atomic_path
+from .options import context_vars, load_graph
 
 __all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",
            "DEFAULT_SHAPER_SIZE", "MAX_SIZE"]
@@ -151,10 +157,6 @@ def _close(name, names) -> str:
 
 def _section(graph, from_node, to_node) -> list:
     """The node names from ``from_node`` to ``to_node`` along image inputs; checked."""
-    from .engine import registry
-    from .engine.graph import parse_ref
-    from .engine.node import ColorNode
-
     issues = [Issue(flag, f"no node named {name!r}{_close(name, graph.nodes)}")
               for flag, name in (("--from", from_node), ("--to", to_node))
               if name not in graph.nodes]
@@ -191,8 +193,6 @@ def _format_of(path) -> tuple:
 
 
 def _pick_shaper(color, space, fmt, ext, name):
-    from .engine.preview import SHAPERS, shaper_for
-
     if name == "auto" and fmt.auto:
         name = fmt.auto
     if name != "auto" and name not in SHAPERS:
@@ -217,9 +217,6 @@ def _check_size(size, shaper_size):
 
 def _section_values(graph, chain, color, input_space):
     """Run what the section needs (its structures; its input's tag): ``(executor, values, space)``."""
-    from .engine.execute import Executor
-    from .engine.graph import parse_ref
-
     needed = {parse_ref(ref)[0] for name in chain
               for port, ref in graph.nodes[name].inputs.items() if port != "image"}
     source = parse_ref(graph.nodes[chain[0]].inputs["image"])[0]
@@ -274,8 +271,6 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
         Unknown node (``--from``/``--to``), a section that is not a chain of colour nodes, a bad
         format, size or shaper; the issue's location names the option or node.
     """
-    from .engine.preview import bake_chain
-
     ext, fmt = _format_of(path)
     _check_size(size, shaper_size)
     color = graph.check(ocio=ocio, context_vars=context_vars)
@@ -319,8 +314,6 @@ def add_bake_args(parser) -> None:
 
 def cmd_bake(args) -> int:
     """Run ``trinodes bake``; returns the exit status (errors raise :class:`TrinodesError`)."""
-    from .options import context_vars, load_graph
-
     graph = load_graph(args)
     result = bake_section(graph, args.from_node, args.to_node, args.output, size=args.size,
                           shaper=args.shaper, shaper_size=args.shaper_size,

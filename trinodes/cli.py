@@ -20,8 +20,15 @@ import sys
 import threading
 import traceback
 
-from .errors import TrinodesError, ValidationError
+from .demo import run_demo
+from .engine import registry
+from .engine.graph import Graph
+from .engine.validate import missing_file_issues
+from .errors import Issue, TrinodesError, ValidationError
 from .options import context_vars, load_graph
+from .progress import Progress
+from .sequence.command import quality_options, render_shot
+from .viz import commands
 
 __all__ = ["main", "COMMANDS"]
 
@@ -43,23 +50,17 @@ def _graph_args(parser):
 
 
 def _issue(where, message):
-    from .errors import Issue
-
     return Issue(where, message)
 
 
 # -- commands ----------------------------------------------------------------------------------
 def _check_files(graph) -> None:
-    from .engine.validate import missing_file_issues
-
     issues = missing_file_issues(graph)
     if issues:
         raise ValidationError(issues, graph.path)
 
 
 def _check_renders_something(graph) -> None:
-    from .engine import registry
-
     classes = [registry.get(nd.op) for nd in graph.nodes.values()]
     if None in classes:
         return                                   # an unknown op: validation names it
@@ -78,16 +79,10 @@ def cmd_validate(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .progress import Progress
-
     graph = load_graph(args)
     _check_renders_something(graph)
     if args.frames is not None or args.scheduler or args.workers or args.skip_bad_frames:
-        from .sequence.command import render_shot
-
         return render_shot(args, graph, context_vars(args))
-    from .sequence.command import quality_options
-
     options = quality_options(args)
     progress = Progress(quiet=args.quiet)
     result = graph.render(ocio=args.ocio, context_vars=context_vars(args), progress=progress,
@@ -112,8 +107,6 @@ def cmd_render(args) -> int:
 
 
 def cmd_nodes(args) -> int:
-    from .engine import registry
-
     classes = [registry.get(op) for op in registry.ops()]
     if args.op:
         classes = [c for c in classes if c.op in args.op]
@@ -176,7 +169,6 @@ def fit_graph(args):
     """The graph that ``trinodes fit`` renders: read -> fit_structure -> write_structure."""
     import os
 
-    from .engine.graph import Graph
 
     g = Graph(color={"working_space": args.working_space})
     g.add("src", "read", path=os.path.abspath(args.image), colorspace=args.colorspace)
@@ -217,8 +209,6 @@ def _fmt(v) -> str:
 
 
 def cmd_demo(args) -> int:
-    from .demo import run_demo
-
     run_demo(args.output, ocio=args.ocio)
     return EXIT_OK
 
@@ -232,8 +222,6 @@ def _import(module: str):
 def _lazy(name):
     """A function of :mod:`trinodes.viz.commands`, imported only when called."""
     def call(*args):
-        from .viz import commands
-
         return getattr(commands, name)(*args)
     return call
 

@@ -10,6 +10,7 @@ Public API: :func:`context_vars`, :func:`load_graph`.
 
 from __future__ import annotations
 
+from .engine.graph import Graph, parse_set
 from .errors import Issue, ValidationError
 
 __all__ = ["context_vars", "load_graph"]
@@ -35,8 +36,6 @@ def context_vars(args) -> dict:
 
 def load_graph(args):
     """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied."""
-    from .engine.graph import Graph, parse_set
-
     graph = Graph.load(args.graph)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
     return graph.with_overrides(overrides) if overrides else graph

@@ -19,7 +19,7 @@ import networkx as nx
 from ..errors import NodeError, TrinodesError
 from . import registry
 from .cache import DiskCache, MemoryCache, content_key
-from .graph import parse_ref
+from .refs import parse_ref
 from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params

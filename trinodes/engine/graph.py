@@ -24,6 +24,12 @@ import re
 from dataclasses import dataclass, field
 
 from ..errors import Issue, ValidationError
+from ..files import atomic_write_text
+from . import registry
+from .cache import MemoryCache
+from .execute import Executor
+from .refs import parse_ref
+from .validate import missing_file_issues, render_nodes, validate_graph
 
 __all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set", "SetText"]
 
@@ -51,12 +57,6 @@ class NodeDef:
         if self.meta is not None:
             d["meta"] = self.meta
         return d
-
-
-def parse_ref(ref: str) -> tuple:
-    """``"fit.structure"`` → ``("fit", "structure")``; ``"src"`` → ``("src", None)``."""
-    node, _, port = ref.partition(".")
-    return node, (port or None)
 
 
 class SetText(str):
@@ -112,8 +112,6 @@ class Graph:
         self.color: dict = dict(color or {})
         self.extra: dict = dict(extra or {})
         self.path: str | None = path
-        from .cache import MemoryCache
-
         self._cache = MemoryCache()  # content key -> outputs, reused across renders
 
     # -- construction --------------------------------------------------------------------------
@@ -197,8 +195,6 @@ class Graph:
 
     def save(self, path) -> None:
         """Write the graph file atomically (temporary file beside it, then rename)."""
-        from ..files import atomic_write_text
-
         atomic_write_text(os.fspath(path), self.to_json() + "\n")
         self.path = os.fspath(path)
 
@@ -229,14 +225,10 @@ class Graph:
     # -- validation and rendering --------------------------------------------------------------
     def validate(self, ocio: str | None = None, context_vars: dict | None = None) -> list:
         """All problems of this graph as :class:`~trinodes.errors.Issue` objects (empty: valid)."""
-        from .validate import validate_graph
-
         return validate_graph(self, ocio=ocio, context_vars=context_vars)[0]
 
     def check(self, ocio: str | None = None, context_vars: dict | None = None):
         """Raise :class:`ValidationError` with every problem, else return the colour context."""
-        from .validate import validate_graph
-
         issues, color = validate_graph(self, ocio=ocio, context_vars=context_vars)
         if issues:
             raise ValidationError(issues, self.path)
@@ -251,13 +243,9 @@ class Graph:
         are missing or unreadable (:func:`~trinodes.engine.validate.missing_file_issues`).
         Returns a :class:`~trinodes.engine.execute.RenderResult`.
         """
-        from .execute import Executor
-
         graph = self.with_overrides(overrides) if overrides else self
         color = graph.check(ocio=ocio, context_vars=context_vars)
         if check_files:
-            from .validate import missing_file_issues, render_nodes
-
             issues = missing_file_issues(graph, render_nodes(graph, targets))
             if issues:
                 raise ValidationError(issues, graph.path)
@@ -276,8 +264,6 @@ _TEXT_TYPES = ("string", "choice", "colorspace", "path")
 
 def _as_declared(op, param, value):
     """A :class:`SetText` override as its text for a text parameter, else its JSON value."""
-    from . import registry
-
     if not isinstance(value, SetText):
         return value
     cls = registry.get(op)

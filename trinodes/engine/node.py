@@ -34,6 +34,7 @@ import numpy as np
 
 from .kinds import IMAGE, MASK
 from .params import Bool, Float, String
+from .pixels import run_color_node
 
 __all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS"]
 
@@ -230,6 +231,4 @@ class ColorNode(Node):
         return ctx.color.apply(state, rgb)
 
     def compute(self, inputs, p, ctx):
-        from .pixels import run_color_node
-
         return {"image": run_color_node(self, inputs, p, ctx)}

@@ -53,6 +53,7 @@ import PyOpenColorIO as ocio
 
 from ..color.config import CPU_OPTIMIZATION
 from ..color.image import Image
+from .pixels import blend, color_pixels, mask_weight
 
 __all__ = ["SHAPERS", "Shaper", "register_shaper", "shaper_for", "lattice", "lut_transform",
            "bake_lut", "bake_chain", "preview_processor", "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
@@ -245,8 +246,6 @@ def bake_lut(evaluate, shaper: Shaper, size: int = DEFAULT_SIZE):
 
 def _node_image(executor, name, image, values):
     """One colour node on a lattice image, as the engine runs it on a strip (mix included)."""
-    from .pixels import blend, color_pixels, mask_weight
-
     nd = executor.graph.nodes[name]
     node, p, ctx = executor.instance(name), executor.params_of(name), executor.context(name)
     inputs = {port: executor.input_value(values, ref) for port, ref in nd.inputs.items()

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .graph import parse_ref
+from ..color.image import Image, Mask
+from .fuse import fused_apply
+from .refs import parse_ref
 from .node import ColorNode, Node
 from .pixels import blend, color_pixels, mask_weight
 
@@ -116,8 +118,6 @@ class _StripEvaluator:
         return out
 
     def _color_strip(self, name, row, rows, memo):
-        from .fuse import fused_apply
-
         group = self.ex.fused.get(name)
         if group:
             first = self.ex.graph.nodes[group[0]]
@@ -147,8 +147,6 @@ class _StripEvaluator:
 
 def _rows_of(value, row, rows):
     """Rows ``row .. row + rows`` of a whole mask or image value."""
-    from ..color.image import Image, Mask
-
     if isinstance(value, Mask):
         return Mask(value.values[row:row + rows])
     return Image(value.pixels[row:row + rows], value.colorspace, value.channels)

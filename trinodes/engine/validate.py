@@ -20,11 +20,12 @@ import os
 
 import networkx as nx
 
+from ..color.config import ColorContext, resolve_config
 from ..errors import ColorError, Issue, TrinodesError
-from . import registry
-from .graph import parse_ref
+from .refs import parse_ref
 from .kinds import accepts
 from .params import FilePath
+from . import registry
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
            "build_dag"]
@@ -40,8 +41,6 @@ class _CheckContext:
 
 def color_context_for(graph, ocio=None, context_vars=None):
     """Resolve the graph's OCIO config and working space (``--ocio`` > graph > ``$OCIO`` > pinned)."""
-    from ..color.config import ColorContext, resolve_config
-
     graph_cfg = graph.color.get("config")
     if graph_cfg and "://" not in graph_cfg and not os.path.isabs(graph_cfg):
         graph_cfg = os.path.join(graph.base_dir, graph_cfg)

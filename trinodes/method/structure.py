@@ -33,6 +33,8 @@ import numpy as np
 from trinodes.errors import Issue, StructureError
 from trinodes.method.frame import AXIS_EPS, Frame
 
+from ..files import atomic_write_text
+
 __all__ = ["Structure", "STRUCTURE_VERSION", "MIN_SEPARATION_DEG"]
 
 #: Value of the ``"trinodes_structure"`` key this version reads and writes.
@@ -484,8 +486,6 @@ class Structure:
 
         The structure is validated as a target first, so a file on disk is always readable.
         """
-        from trinodes.files import atomic_write_text
-
         self.validate("target")
         text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
         path = os.fspath(path)

@@ -33,12 +33,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..color.image import Mask
-from ..engine import (IMAGE, MASK, Bool, Choice, Float, Input, JSONValue, Node,
-                      Output, String, Vector, register)
+from ..engine import (IMAGE, MASK, Bool, Choice, Float, Input, JSONValue, Node, Output, String,
+                      Vector, register)
+from ..engine.pixels import mask_weight
 from ..errors import Issue, NodeError
+from ..method.frame import Frame
 from .kinds import STRUCTURE
-from .structure import check_structure_space
-from .structure import linear_rgb
+from .point import luma_weights
+from .structure import check_structure_space, linear_rgb
 
 __all__ = ["ChannelMask", "LumaKey", "HueKey", "StructureLayer", "MaskMath", "MaskBlur",
            "MASK_OPS", "KEY_SCALES", "mask_values", "window"]
@@ -57,8 +59,6 @@ def mask_values(value, channel: str, node: str) -> np.ndarray:
     >>> mask_values(Mask(np.full((1, 2), 0.5)), "", "n").tolist()
     [[0.5, 0.5]]
     """
-    from ..engine.pixels import mask_weight
-
     if isinstance(value, Mask):
         return value.values
     return mask_weight(value, {"mask_channel": channel}, value.size, node)
@@ -173,8 +173,6 @@ class LumaKey(Node):
         return []
 
     def compute(self, inputs, p, ctx):
-        from .point import luma_weights
-
         image = inputs["image"]
         y = linear_rgb(image, ctx).astype(np.float64) @ luma_weights(ctx.color)
         values = window(KEY_SCALES[p.scale](y), p.low, p.high, p.low_softness, p.high_softness)
@@ -224,8 +222,6 @@ class HueKey(Node):
         return []
 
     def compute(self, inputs, p, ctx):
-        from ..method.frame import Frame
-
         image = inputs["image"]
         frame = Frame.from_axis(p.black, p.white)
         theta, r, _ = frame.to_cylindrical(linear_rgb(image, ctx))
@@ -275,7 +271,7 @@ class StructureLayer(Node):
     )
 
     def compute(self, inputs, p, ctx):
-        from ..method.layers import structure_layers
+        from ..method.layers import structure_layers  # function-level: numba kernels, compiled on first use
 
         image = inputs["image"]
         structure = check_structure_space(inputs["structure"], ctx)

@@ -41,6 +41,7 @@ import numpy as np
 
 from ..color.image import Image
 from ..engine import IMAGE, Choice, Float, Input, Node, Output, register
+from ..engine.pixels import blend, converted_rgb, mask_weight
 from ..errors import NodeError
 
 __all__ = ["Merge", "MERGE_OPS"]
@@ -64,8 +65,6 @@ MERGE_OPS = {
 
 def _rgba(image: Image, ctx) -> np.ndarray:
     """Premultiplied RGBA ``(H, W, 4)`` float32 in the working space (alpha 1 when absent)."""
-    from ..engine.pixels import converted_rgb
-
     rgb, alpha, work = image.rgb, image.alpha, ctx.color.working_space
     if image.colorspace != work:
         rgb = converted_rgb(rgb, alpha, image.colorspace, work, ctx.color)
@@ -76,8 +75,6 @@ def _rgba(image: Image, ctx) -> np.ndarray:
 
 def _weight(inputs, p, size, node):
     """Per-pixel weight of the result over ``a``: mask * mix * amount (None for 1)."""
-    from ..engine.pixels import mask_weight
-
     weight = mask_weight(inputs.get("mask"), p, size, node)
     if p.amount == 1.0:
         return weight
@@ -123,8 +120,6 @@ class Merge(Node):
     )
 
     def compute(self, inputs, p, ctx):
-        from ..engine.pixels import blend
-
         a, b = inputs["a"], inputs["b"]
         if a.size != b.size:
             raise NodeError(ctx.node, f"b is {b.size[0]}x{b.size[1]} but a is "

@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine import (IMAGE, MASK, REQUIRED, Bool, Choice, ColorNode, ColorSpace,
-                      FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, String,
-                      Vector, register)
+from ..engine import (IMAGE, MASK, REQUIRED, Bool, Choice, ColorNode, ColorSpace, FilePath, Float,
+                      FloatOrList, Input, Int, JSONValue, Node, Output, String, Vector, register)
+from ..engine.pixels import mask_weight, unpremultiply
 from ..errors import Issue, StructureError
 from ..files import file_identity
+from ..method.edit import edit_structure
+from ..method.names import vertex_names
+from ..method.structure import Structure
 from .kinds import STRUCTURE
 
 __all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
@@ -42,8 +45,6 @@ def mode_issues(params: dict, where: str) -> list:
 
 def linear_rgb(image, ctx) -> np.ndarray:
     """Unpremultiplied colour of ``image`` in the working space, ``(H, W, 3)`` float32."""
-    from ..engine.pixels import unpremultiply
-
     rgb = image.rgb if image.alpha is None else unpremultiply(image.rgb, image.alpha)
     return ctx.color.convert(np.array(rgb), image.colorspace, ctx.color.working_space)
 
@@ -81,9 +82,6 @@ def _edits_issues(value, where):
 def _dry_run_edits(edits) -> list:
     """Validate edits before any structure exists: apply them to a stand-in structure with enough
     triangles and every name the edits use (so only index and name checks are left for render)."""
-    from ..method.edit import edit_structure
-    from ..method.structure import Structure
-
     refs = [e.get("triangle") for e in edits]
     names = sorted({r for r in refs if isinstance(r, str)})
     count = max([r + 1 for r in refs if isinstance(r, int) and not isinstance(r, bool) and r >= 0]
@@ -160,8 +158,6 @@ class FitStructure(Node):
     @staticmethod
     def _weights(image, mask, ctx, rows=None):
         """Pixel weights: the ``weights`` mask (rows ``rows`` of it for a strip) times alpha."""
-        from ..engine.pixels import mask_weight
-
         weights = None
         if mask is not None:
             size = image.size if rows is None else (image.size[0], mask.size[1])
@@ -173,7 +169,7 @@ class FitStructure(Node):
         return weights
 
     def _fit(self, colors, weights, p, ctx, min_chroma):
-        from ..method.fit import fit_structure
+        from ..method.fit import fit_structure  # function-level: numba kernels, compiled on first use
 
         return fit_structure(
             colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
@@ -191,14 +187,14 @@ class FitStructure(Node):
 
     def stream_accumulator(self, inputs, p, ctx):
         if p.mode != "single":
+            # function-level, and the one import of nodes/ from sequence/ left: the shot modes'
+            # stream consumer goes with the pooled histogram type (method/histogram.py)
             from ..sequence.shot import ShotAccumulator
 
             return ShotAccumulator(self, p, ctx)
         return _HistogramAccumulator(self, inputs, p, ctx)
 
     def _finish(self, structure, ctx):
-        from ..method.names import vertex_names
-
         if structure.names is None:
             structure = structure.replace(names=vertex_names(structure.angles()))
         for i in structure.meta.get("fit", {}).get("empty", []):
@@ -223,7 +219,7 @@ class _HistogramAccumulator:
         self.points, self.weights, self.count, self.pixels = [], [], 0, []
 
     def add(self, strip, row):
-        from ..method.fit import color_histogram
+        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
 
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
         weights = self.node._weights(strip, self.mask, self.ctx, rows)
@@ -245,7 +241,7 @@ class _HistogramAccumulator:
         return points, weights
 
     def _compact(self):
-        from ..method.fit import color_histogram
+        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
 
         points, weights = self._merged()
         points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
@@ -278,8 +274,6 @@ class ReadStructure(Node):
         return file_identity(ctx.path(p.path))
 
     def compute(self, inputs, p, ctx):
-        from ..method.structure import Structure
-
         structure = Structure.load(ctx.path(p.path))
         structure.validate("target")
         return {"structure": check_structure_space(structure, ctx)}
@@ -322,8 +316,6 @@ class EditStructure(Node):
     params = (JSONValue("edits", [], validator=_edits_issues, doc="List of edits."),)
 
     def compute(self, inputs, p, ctx):
-        from ..method.edit import edit_structure
-
         if not p.edits:  # the default passes the structure on as it is
             return {"structure": inputs["structure"]}
         return {"structure": edit_structure(inputs["structure"], p.edits)}
@@ -341,7 +333,7 @@ class Recolor(ColorNode):
     inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
 
     def prepare(self, inputs, p, ctx):
-        from ..method.recolor import recolor_warnings
+        from ..method.recolor import recolor_warnings  # function-level: numba kernels, compiled on first use
 
         source = check_structure_space(inputs["source"], ctx).validate("source")
         target = check_structure_space(inputs["target"], ctx).validate("target")
@@ -352,7 +344,7 @@ class Recolor(ColorNode):
         return source, target
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.recolor import recolor
+        from ..method.recolor import recolor  # function-level: numba kernels, compiled on first use
 
         return recolor(rgb, *state)
 
@@ -381,7 +373,7 @@ class StructuralFilter(ColorNode):
         return structure
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.filter import structural_filter
+        from ..method.filter import structural_filter  # function-level: numba kernels, compiled on first use
 
         return structural_filter(rgb, state, factor=p.factor, mode=p.mode, sigma=p.sigma)
 
@@ -450,7 +442,7 @@ class GamutReproject(ColorNode):
         return space, axis[0], axis[1]
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.gamut import gamut_reproject
+        from ..method.gamut import gamut_reproject  # function-level: numba kernels, compiled on first use
 
         if p.method == "aces_rgc":
             return ctx.color.apply(state, rgb)

@@ -17,8 +17,13 @@ from __future__ import annotations
 import os
 import sys
 
+from ..bake import MAX_SIZE
+from ..engine.fuse import QUALITIES
+from ..engine.preview import SHAPERS
 from ..errors import Issue, ValidationError
 from ..frames import parse_frames
+from ..progress import Progress
+from .local import render_frames
 from .render import skipped_summary
 
 __all__ = ["render_shot", "quality_options", "report", "EXIT_SKIPPED_FRAMES"]
@@ -33,7 +38,7 @@ def _scheduler(args):
                                      "give --workers or --scheduler, not both")])
     if args.workers:
         return None  # an explicit local render, whatever $TRINODES_SCHEDULER says
-    from .dask import SCHEDULER_ENV
+    from .dask import SCHEDULER_ENV  # function-level: dask is an optional extra
 
     return args.scheduler or os.environ.get(SCHEDULER_ENV) or None
 
@@ -46,10 +51,6 @@ def quality_options(args) -> dict:
     ValidationError
         An unknown quality or shaper, or a lattice size outside 2 .. 129; the issue names the flag.
     """
-    from ..bake import MAX_SIZE
-    from ..engine.fuse import QUALITIES
-    from ..engine.preview import SHAPERS
-
     issues = []
     if args.quality not in QUALITIES:
         issues.append(Issue("--quality", f"expected one of {', '.join(QUALITIES)}, "
@@ -79,8 +80,6 @@ def render_shot(args, graph, context_vars: dict) -> int:
     ``args`` has the render flags (``frames``, ``workers``, ``scheduler``, ``skip_bad_frames``,
     ``cache``, ``quiet``, ``verbose``, ``ocio``).
     """
-    from ..progress import Progress
-
     if args.frames is None:
         raise ValidationError([Issue("--frames", "--workers, --scheduler and --skip-bad-frames "
                                      "render the frames of a sequence: give --frames")])
@@ -91,12 +90,10 @@ def render_shot(args, graph, context_vars: dict) -> int:
                    skip_bad_frames=args.skip_bad_frames, progress=progress,
                    options=quality_options(args))
     if scheduler:
-        from .dask import render_frames_dask
+        from .dask import render_frames_dask  # function-level: dask is an optional extra
 
         shot = render_frames_dask(graph, frames, scheduler, **options)
     else:
-        from .local import render_frames
-
         shot = render_frames(graph, frames, workers=args.workers, **options)
     report(shot, progress, quiet=args.quiet, verbose=args.verbose,
            where=scheduler or f"{shot.workers} worker{'s' if shot.workers != 1 else ''}")

@@ -30,6 +30,7 @@ import time
 import uuid
 
 from ..errors import TrinodesError
+from ..threads import cpu_count
 from .render import (FrameOutcome, ShotPlan, ShotResult, gather, prepare_shot, render_frame,
                      with_threads)
 
@@ -92,7 +93,6 @@ def _frame_task(job, host_threads: dict) -> FrameOutcome:
     from distributed import get_worker
     from distributed.comm import get_address_host
 
-    from ..threads import cpu_count
 
     worker = get_worker()
     nthreads = getattr(getattr(worker, "state", worker), "nthreads", 1)
@@ -102,8 +102,6 @@ def _frame_task(job, host_threads: dict) -> FrameOutcome:
 
 def _prepare_task(plan, skip_bad_frames):
     """The pre-pass on a worker; a trinodes error comes back as its text (not as a pickle)."""
-    from ..threads import cpu_count
-
     try:
         return prepare_shot(plan, cpu_count(), skip_bad_frames)
     except TrinodesError as exc:

@@ -25,8 +25,17 @@ import functools
 import time
 from dataclasses import dataclass, field, replace
 
+from ..engine import registry
+from ..engine.graph import Graph
+from ..engine.node import RenderContext
+from ..engine.params import FilePath
 from ..errors import FrameError, Issue, TrinodesError, ValidationError
-from ..frames import format_frames
+from ..frames import expand_frame, format_frames, has_frame_pattern
+from ..nodes.structure import FitStructure
+from ..threads import set_threads
+from .shot import MODES, node_params
+from .substitute import frame_graph
+from .track import track_shot
 
 __all__ = ["FrameJob", "FrameOutcome", "ShotResult", "ShotPlan", "PrepareOutcome", "render_frame",
            "prepare_shot", "gather", "skipped_summary", "with_threads", "budget"]
@@ -97,7 +106,6 @@ def budget(threads: int) -> None:
     (OpenEXR compression), so that workers x threads stays within the cores."""
     import OpenImageIO as oiio
 
-    from ..threads import set_threads
 
     set_threads(threads)
     oiio.attribute("threads", int(threads))
@@ -107,8 +115,6 @@ def budget(threads: int) -> None:
 @functools.lru_cache(maxsize=1)
 def _parsed(graph_json: str, source):
     """The graph of a job, parsed once per process (its memory cache then serves every frame)."""
-    from ..engine.graph import Graph
-
     return Graph.loads(graph_json, source)
 
 
@@ -126,8 +132,6 @@ def render_frame(job: FrameJob) -> FrameOutcome:
     >>> os.path.basename(outcome.written[0]), outcome.error
     ('f.0007.exr', None)
     """
-    from .substitute import frame_graph
-
     if job.threads:
         budget(job.threads)
     start = time.perf_counter()
@@ -168,7 +172,6 @@ class ShotPlan:
         """
         import os
 
-        from .substitute import frame_graph
 
         frames = sorted(set(int(f) for f in frames))
         if not frames:
@@ -193,17 +196,11 @@ class ShotPlan:
 
 
 def _output_path(value, frame):
-    from ..frames import expand_frame, has_frame_pattern
-
     return expand_frame(value, frame) if has_frame_pattern(value) else value
 
 
 def _shared_output_issues(graph, frames) -> list:
     """Outputs (file paths of sink nodes) that two frames would both write."""
-    from ..engine import registry
-    from ..engine.params import FilePath
-    from .substitute import frame_graph
-
     if len(frames) < 2:
         return []
     a, b = frame_graph(graph, frames[0]), frame_graph(graph, frames[1])
@@ -242,9 +239,6 @@ def prepare_shot(plan: ShotPlan, threads: int | None = None,
     same structures. A held structure without a ``structures`` file is fitted by each process
     that needs it instead (once per process).
     """
-    from .substitute import frame_graph
-    from .track import track_shot
-
     if threads:
         budget(threads)
     start = time.perf_counter()
@@ -267,10 +261,6 @@ def prepare_shot(plan: ShotPlan, threads: int | None = None,
 
 def _hold(graph, name, frame, color, outcome) -> None:
     """Fit (or find current in its file) the held structure of ``frames``-mode node ``name``."""
-    from ..engine.node import RenderContext
-    from ..nodes.structure import FitStructure
-    from .shot import MODES, node_params
-
     ctx = RenderContext(color, graph.base_dir, name, frame, graph=graph)
     ctx.written = outcome.written
     MODES["frames"].structure(FitStructure(), node_params(graph, name), ctx)

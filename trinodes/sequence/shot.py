@@ -31,11 +31,16 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..engine import registry
 from ..engine.cache import content_key
+from ..engine.execute import Executor
 from ..engine.graph import parse_ref
 from ..engine.params import Params
 from ..errors import Issue, StructureError, TrinodesError
+from ..files import file_identity
 from ..frames import frame_path, has_frame_pattern, parse_frames
+from ..method.structure import Structure
+from ..nodes.structure import SHOT_MODES, linear_rgb, mode_issues
 from .substitute import frame_graph
 
 __all__ = ["MODES", "HeldMode", "TrackMode", "mode_issues", "upstream_values", "upstream_keys",
@@ -56,8 +61,6 @@ def node_params(graph, name) -> Params:
     >>> node_params(g, "fit").k, node_params(g, "fit").mode
     (4, 'single')
     """
-    from ..engine import registry
-
     nd = graph.nodes[name]
     values = {p.name: p.default for p in registry.get(nd.op).all_params()}
     values.update(nd.params)
@@ -70,8 +73,6 @@ def _targets(graph, name) -> dict:
 
 def upstream_keys(graph, name, frame, color) -> list:
     """Content keys of node ``name``'s inputs in the graph of ``frame`` (port order)."""
-    from ..engine.execute import Executor
-
     g = frame_graph(graph, frame)
     refs = _targets(g, name)
     ex = Executor(g, color, frame=frame)
@@ -86,8 +87,6 @@ def upstream_values(graph, name, frame, color) -> tuple:
     The upstream of ``name`` (not ``name`` itself) is rendered from the graph of ``frame``
     through an :class:`~trinodes.engine.execute.Executor` of its own.
     """
-    from ..engine.execute import Executor
-
     g = frame_graph(graph, frame)
     refs = _targets(g, name)
     ex = Executor(g, color, frame=frame)
@@ -104,9 +103,7 @@ class _Pool:
         self.points, self.weights, self.count = [], [], 0
 
     def add(self, image, mask) -> None:
-        from ..method.fit import color_histogram
-        from ..nodes.structure import linear_rgb
-
+        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
         weights = self.node._weights(image, mask, self.ctx)
         rgb = linear_rgb(image, self.ctx).reshape(-1, 3)
         flat = None if weights is None else np.asarray(weights, np.float32).ravel()
@@ -153,8 +150,6 @@ def _color_id(ctx) -> str:
 
 def _load_if(path, check):
     """The structure in ``path`` when it exists, parses and passes ``check(meta)``; else None."""
-    from ..method.structure import Structure
-
     if not path or not os.path.exists(path):
         return None
     try:
@@ -241,8 +236,6 @@ class TrackMode:
         return frame_path(ctx.path(p.structures), ctx.frame, field="structures")
 
     def key_extra(self, node, p, ctx) -> str:
-        from ..files import file_identity
-
         if ctx.frame is None:
             return "no frame"
         return file_identity(self.path(p, ctx))

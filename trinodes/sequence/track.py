@@ -30,6 +30,7 @@ from ..engine.node import RenderContext
 from ..engine.params import Params
 from ..errors import FrameError, TrinodesError
 from ..frames import format_frames, frame_path
+from ..nodes.structure import FitStructure, linear_rgb
 from .shot import TrackMode, node_params, upstream_values
 from .substitute import frame_graph, template_graph
 
@@ -97,8 +98,6 @@ def smooth_track(structures: list, smoothing: float) -> list:
 
 def _fit_frame(node, graph, name, frame, color, previous, warnings):
     """Fit node ``name`` on its inputs at ``frame``, warm-started from ``previous``."""
-    from ..nodes.structure import linear_rgb
-
     g = frame_graph(graph, frame)
     p = node_params(g, name)
     ctx = RenderContext(color, g.base_dir, name, frame, graph=g)
@@ -120,8 +119,6 @@ def track_node(graph, name: str, frames, color, skip_bad_frames=False,
     with ``skip_bad_frames`` is left out of the track (a warning; it gets no structure file).
     ``progress(done, total, label)`` is called after each frame's fit.
     """
-    from ..nodes.structure import FitStructure
-
     node, frames = FitStructure(), sorted(set(frames))
     result, fits, previous, done = TrackResult(), [], None, []
     for i, frame in enumerate(frames):

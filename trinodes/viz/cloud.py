@@ -46,6 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StructureError
+from ..method.frame import Frame
+from ..method.names import vertex_names
 from .figure import DPI, figure_pixels, new_figure, write_png
 
 __all__ = ["plot_cloud", "cloud_points", "sample_indices", "default_display", "VIEWS", "View",
@@ -221,8 +223,6 @@ class _Panel:
 
 
 def _axis_frame(structure):
-    from ..method.frame import Frame
-
     return structure.frame if structure is not None else Frame.from_axis()
 
 
@@ -233,8 +233,6 @@ def _vertex_display(display_rgb, vertices) -> np.ndarray:
 
 def _names(structure, fallback=None) -> list:
     """The structure's vertex names, else ``fallback``, else names of the hue angles."""
-    from ..method.names import vertex_names
-
     return structure.names or fallback or vertex_names(structure.angles())
 
 
@@ -246,7 +244,7 @@ def _labels(structure, names) -> list:
 def _moved_points(points, structure, target, recolor):
     if not recolor or points.shape[0] == 0:
         return points
-    from ..method.recolor import recolor_reference
+    from ..method.recolor import recolor_reference  # function-level: numba kernels, compiled on first use
 
     return recolor_reference(points, structure, target).astype(np.float64)
 

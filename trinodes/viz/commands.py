@@ -26,10 +26,14 @@ from __future__ import annotations
 
 import os
 
+from ..color.config import ColorContext
+from ..color.io import read_image
 from ..errors import ImageIOError, Issue, StructureError, ValidationError
+from ..method.structure import Structure
 from ..options import context_vars
-from .cloud import DEFAULT_MAX_POINTS
-from .sheet import DEFAULT_TILE_HEIGHT
+from .cloud import DEFAULT_MAX_POINTS, DEFAULT_SIZE, DEFAULT_SIZE_TARGET, plot_cloud
+from .images import display_function, display_image, image_cloud, read_cloud
+from .sheet import DEFAULT_TILE_HEIGHT, contact_sheet
 
 __all__ = ["add_plot_args", "cmd_plot", "add_compare_args", "cmd_compare"]
 
@@ -61,8 +65,6 @@ def _positive(text) -> int:
 
 
 def _color_context(args):
-    from ..color.config import ColorContext
-
     return ColorContext.from_sources(cli=getattr(args, "ocio", None),
                                      working_space=getattr(args, "working_space", "scene_linear"),
                                      context_vars=context_vars(args))
@@ -80,8 +82,6 @@ def _check_output(path) -> str:
 
 
 def _load_structure(path, ctx, role):
-    from ..method.structure import Structure
-
     structure = Structure.load(path)
     if structure.working_space is not None:
         theirs = (ctx.resolve_space(structure.working_space)
@@ -118,8 +118,6 @@ def add_plot_args(parser):
 
 
 def _plot_size(args, has_target):
-    from .cloud import DEFAULT_SIZE, DEFAULT_SIZE_TARGET
-
     default = DEFAULT_SIZE_TARGET if has_target else DEFAULT_SIZE
     width = getattr(args, "width", None) or default[0]
     height = getattr(args, "height", None) or round(width * default[1] / default[0])
@@ -128,9 +126,6 @@ def _plot_size(args, has_target):
 
 def cmd_plot(args) -> int:
     """``trinodes plot``: write the point-cloud picture of an image."""
-    from .cloud import plot_cloud
-    from .images import display_function, image_cloud, read_cloud
-
     out = _check_output(args.output)
     ctx = _color_context(args)
     target_path = getattr(args, "target", None)
@@ -187,10 +182,6 @@ def _labels(args) -> list:
 
 def cmd_compare(args) -> int:
     """``trinodes compare``: write a labelled contact sheet of the images."""
-    from ..color.io import read_image
-    from .images import display_image
-    from .sheet import contact_sheet
-
     out = _check_output(args.output)
     labels = _labels(args)
     ctx = _color_context(args)

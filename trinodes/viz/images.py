@@ -32,6 +32,8 @@ import os
 import numpy as np
 
 from ..color.image import Image
+from ..color.io import StripReader
+from ..errors import ImageIOError
 from .cloud import DEFAULT_MAX_POINTS, _finite_rows, sample_indices
 
 __all__ = ["display_function", "image_cloud", "read_cloud", "display_image", "resize",
@@ -130,8 +132,6 @@ def read_cloud(path, ctx, colorspace="auto", max_points=DEFAULT_MAX_POINTS, seed
     ImageIOError, ColorError
         As :func:`~trinodes.color.io.read_image`.
     """
-    from ..color.io import StripReader
-
     with StripReader(os.fspath(path), ctx, colorspace) as reader:
         size = (reader.width, reader.height)
         starts = _band_starts(reader.width, reader.height, max_points)
@@ -166,8 +166,6 @@ def resize(pixels, width, height, filtername="") -> np.ndarray:
     buf.set_pixels(oiio.ROI(), pixels)
     out = oiio.ImageBufAlgo.resize(buf, filtername, 0.0, oiio.ROI(0, width, 0, height, 0, 1, 0, c))
     if out.has_error:
-        from ..errors import ImageIOError
-
         raise ImageIOError(f"cannot resize a {w}x{h} image to {width}x{height}: {out.geterror()}")
     return np.asarray(out.get_pixels(oiio.FLOAT)).reshape(height, width, c)
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .figure import figure_pixels, new_figure, write_png
+from .images import resize
 
 __all__ = ["contact_sheet", "DEFAULT_TILE_HEIGHT"]
 
@@ -55,8 +56,6 @@ def _as_display(pixels) -> np.ndarray:
 def _fit_height(pixels, height) -> np.ndarray:
     if pixels.shape[0] == height:
         return pixels
-    from .images import resize
-
     width = max(1, int(round(pixels.shape[1] * height / pixels.shape[0])))
     return np.clip(resize(pixels, width, height), 0.0, 1.0)
 
