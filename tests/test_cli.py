@@ -203,6 +203,7 @@ def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_temporary_file(tmp_path):
     path.write_text(json.dumps(graph))
     nodes = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sequence")
     code = (f"import sys; sys.path.insert(0, {nodes!r}); import slow_node; "
+            f"slow_node.register_nodes(); "
             f"from trinodes.cli import main; sys.exit(main(['render', {str(path)!r}]))")
     proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
     time.sleep(5)                                            # imports done, sleeping

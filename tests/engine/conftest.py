@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 import engine_helpers  # noqa: F401
-from trinodes.engine import ColorNode, Float, register
+from registered import registered
+from trinodes.engine import ColorNode, Float
 
 CALLS = {"gain": 0}
 
 
-@register
 class TestGain(ColorNode):
     """Multiply colour by ``gain`` (a test node that counts its evaluations)."""
 
@@ -19,6 +19,12 @@ class TestGain(ColorNode):
     def apply(self, rgb, p, inputs, ctx, state=None):
         CALLS["gain"] += 1
         return rgb * np.float32(p.gain)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def test_nodes():
+    with registered(TestGain):
+        yield
 
 
 @pytest.fixture

@@ -9,7 +9,8 @@ import PyOpenColorIO as ocio
 
 from synthetic import render_spheres
 from trinodes.color.image import Image
-from trinodes.engine import Node, Output, register
+from registered import registered
+from trinodes.engine import Node, Output
 from trinodes.engine.graph import Graph
 from trinodes.errors import NodeError
 from trinodes.method.structure import Structure
@@ -18,7 +19,6 @@ DIFFUSE = [[0.7, 0.2, 0.1], [0.15, 0.6, 0.2], [0.1, 0.2, 0.7]]
 IMAGES = {}
 
 
-@register
 class ArraySource(Node):
     """Test source: the array registered under ``name`` in IMAGES."""
 
@@ -31,6 +31,12 @@ class ArraySource(Node):
         image = IMAGES[p.name]
         space = ctx.color.resolve_space(p.space) if p.space else ctx.color.working_space
         return {"image": Image(image, space)}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def test_nodes():
+    with registered(ArraySource):
+        yield
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -1,5 +1,5 @@
-"""Test nodes for the cluster tests, registered in the test process and (as a Dask preload) in
-every worker, including workers restarted after a kill.
+"""Test nodes for the cluster tests, registered by the tests that use them (:data:`NODES`) and,
+as a Dask preload (:func:`dask_setup`), in every worker, including workers restarted after a kill.
 
 - ``test_sleep``: the identity, after ``seconds`` of sleep (a frame long enough to kill a worker
   in the middle of it).
@@ -13,7 +13,6 @@ import time
 from trinodes.engine import ColorNode, Float, String, register
 
 
-@register
 class TestSleep(ColorNode):
     """Pass colour through after sleeping ``seconds``."""
 
@@ -25,7 +24,6 @@ class TestSleep(ColorNode):
         return rgb
 
 
-@register
 class TestFlaky(ColorNode):
     """Fail the first try of each frame (a marker file per frame in ``folder``)."""
 
@@ -40,5 +38,14 @@ class TestFlaky(ColorNode):
         return rgb
 
 
-def dask_setup(worker):  # a Dask preload hook: importing the module registered the nodes
-    pass
+NODES = (TestSleep, TestFlaky)
+
+
+def register_nodes():
+    """Register :data:`NODES` in this process (a worker, or a test's subprocess)."""
+    for cls in NODES:
+        register(cls)
+
+
+def dask_setup(worker):  # the Dask preload hook, run in each worker as it starts
+    register_nodes()

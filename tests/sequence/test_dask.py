@@ -11,7 +11,8 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-import slow_node  # noqa: E402,F401  (registers test_sleep and test_flaky here too)
+import slow_node  # noqa: E402
+from registered import registered  # noqa: E402
 from shot_helpers import link_shot, write_graph, write_sphere_shot  # noqa: E402
 from trinodes.cli import main  # noqa: E402
 from trinodes.engine import Graph  # noqa: E402
@@ -23,6 +24,12 @@ from trinodes.threads import cpu_count, get_threads, set_threads  # noqa: E402
 
 FRAMES = list(range(1, 7))
 PRELOAD = os.path.join(os.path.dirname(os.path.abspath(__file__)), "slow_node.py")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def test_nodes():  # test_sleep and test_flaky here too, for the local renders compared
+    with registered(*slow_node.NODES):
+        yield
 
 
 @pytest.fixture(scope="module")
