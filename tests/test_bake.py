@@ -16,7 +16,8 @@ import numpy as np
 import PyOpenColorIO as ocio
 import pytest
 
-from trinodes.bake import FORMATS, add_bake_args, bake_section, cmd_bake
+from trinodes.bake import FORMATS, bake_section
+from trinodes.cli.bake import add_bake_args, cmd_bake
 from trinodes.engine.execute import Executor
 from trinodes.engine.graph import Graph
 from trinodes.engine.preview import bake_chain, preview_processor

@@ -19,8 +19,8 @@ Formats (by the output's extension, :data:`FORMATS`):
 - ``.spi3d``: Sony Imageworks 3-D LUT from ``ocio.Baker``. It cannot hold a shaper: its domain is
   input values in ``[0, 1]`` (display-referred, log or otherwise encoded input).
 
-Public API: :func:`bake_section`, :class:`BakeResult`, :data:`FORMATS`, :func:`add_bake_args`,
-:func:`cmd_bake`.
+Public API: :func:`bake_section`, :class:`BakeResult`, :data:`FORMATS`,
+:data:`DEFAULT_SHAPER_SIZE`, :data:`MAX_SIZE`. The command line is :mod:`trinodes.cli.bake`.
 
 Examples
 --------
@@ -39,7 +39,6 @@ Examples
 from __future__ import annotations
 
 import os
-import sys
 from dataclasses import dataclass, field
 
 import PyOpenColorIO as ocio
@@ -51,10 +50,8 @@ from .engine.node import ColorNode
 from .engine.preview import SHAPERS, bake_chain, shaper_for
 from .errors import Issue, ValidationError
 from .files import atomic_path
-from .options import context_vars, load_graph
 
-__all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",
-           "DEFAULT_SHAPER_SIZE", "MAX_SIZE"]
+__all__ = ["bake_section", "BakeResult", "FORMATS", "DEFAULT_SHAPER_SIZE", "MAX_SIZE"]
 
 #: Entries of a ``.cube`` file's 1-D shaper.
 DEFAULT_SHAPER_SIZE = 16384
@@ -286,40 +283,3 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
             from None
     return BakeResult(str(path), fmt.name, int(size), chosen.name, (chosen.lo, chosen.hi), chain,
                       space, out_space, list(warnings) + list(executor._result.warnings))
-
-
-# -- command line ----------------------------------------------------------------------------------
-
-def add_bake_args(parser) -> None:
-    """Arguments of ``trinodes bake`` (imports nothing heavy: the parser is built for every command)."""
-    parser.add_argument("graph", help="graph file (.json)")
-    parser.add_argument("--from", dest="from_node", required=True, metavar="NODE",
-                        help="first node of the section")
-    parser.add_argument("--to", dest="to_node", required=True, metavar="NODE",
-                        help="last node of the section")
-    parser.add_argument("-o", "--output", required=True,
-                        help=f"LUT file to write ({', '.join(FORMATS)})")
-    parser.add_argument("--size", type=int, default=33, help="3-D LUT points per axis (default 33)")
-    parser.add_argument("--shaper", default="auto",
-                        help="input shaper: auto (default: log for scene-linear input, else "
-                             "linear) or a name of trinodes.engine.preview.SHAPERS (log, acescct, "
-                             "linear)")
-    parser.add_argument("--shaper-size", type=int, default=DEFAULT_SHAPER_SIZE,
-                        help=f".cube 1-D shaper entries (default {DEFAULT_SHAPER_SIZE})")
-    parser.add_argument("--input-space", metavar="SPACE",
-                        help="colour space of the section's input (default: as rendered)")
-    parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
-                        help="override a parameter; VALUE is JSON when it parses (repeatable)")
-
-
-def cmd_bake(args) -> int:
-    """Run ``trinodes bake``; returns the exit status (errors raise :class:`TrinodesError`)."""
-    graph = load_graph(args)
-    result = bake_section(graph, args.from_node, args.to_node, args.output, size=args.size,
-                          shaper=args.shaper, shaper_size=args.shaper_size,
-                          input_space=args.input_space, ocio=getattr(args, "ocio", None),
-                          context_vars=context_vars(args))
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    print(result.summary())
-    return 0

@@ -146,7 +146,7 @@ def test_a_pattern_without_frames_and_flags_without_frames(shot, capsys):
 
 
 def test_dask_is_imported_only_for_a_cluster_render():
-    code = ("import sys, trinodes.cli, trinodes.sequence.local, trinodes.sequence.command; "
+    code = ("import sys, trinodes.cli, trinodes.sequence.local, trinodes.cli.render; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "[]", out.stderr

@@ -16,7 +16,7 @@ from trinodes.errors import ImageIOError, StructureError, TrinodesError
 from trinodes.method.structure import Structure
 from trinodes.viz import cloud, images
 from trinodes.viz.cloud import cloud_points, plot_cloud, sample_indices
-from trinodes.viz.commands import add_plot_args, cmd_plot
+from trinodes.cli.plot import add_plot_args, cmd_plot
 from viz_helpers import DATA, assert_picture
 
 SMALL = (480, 240)
@@ -182,7 +182,7 @@ def test_bad_input_raises_trinodes_errors(tmp_path, spheres):
 
 
 def test_importing_never_imports_matplotlib():
-    code = ("import sys, trinodes, trinodes.nodes, trinodes.viz, trinodes.viz.commands, "
+    code = ("import sys, trinodes, trinodes.nodes, trinodes.viz, trinodes.cli, "
             "trinodes.viz.cloud, trinodes.viz.sheet, trinodes.viz.images; "
             "sys.exit('matplotlib' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

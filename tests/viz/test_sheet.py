@@ -11,7 +11,7 @@ from trinodes.color.image import Image
 from trinodes.color.io import write_image
 from trinodes.errors import ImageIOError, TrinodesError
 from trinodes.viz import images
-from trinodes.viz.commands import add_compare_args, cmd_compare
+from trinodes.cli.compare import add_compare_args, cmd_compare
 from trinodes.viz.sheet import _layout, contact_sheet
 from viz_helpers import DATA, read_png
 

@@ -5,7 +5,7 @@ The bundled demo
 ``trinodes demo`` renders the example graphs bundled in ``trinodes/data/demo`` on the bundled
 photograph into an output folder and prints, per output, what was done and where it went.
 
-Public API: :func:`run_demo`, :func:`demo_graphs`.
+Public API: :func:`add_demo_args`, :func:`cmd_demo`, :func:`run_demo`, :func:`demo_graphs`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ from __future__ import annotations
 import os
 from importlib import resources
 
-from .engine.graph import Graph
+from ..engine.graph import Graph
+from .options import EXIT_OK
 
-__all__ = ["run_demo", "demo_graphs", "DEMO_DIR"]
+__all__ = ["add_demo_args", "cmd_demo", "run_demo", "demo_graphs", "DEMO_DIR"]
 
 DEMO_DIR = str(resources.files("trinodes") / "data" / "demo")
 DEMO_GRAPHS = ("convert.json", "paper_edits.json")
@@ -59,3 +60,14 @@ def run_demo(out_dir: str = "trinodes-demo", ocio: str | None = None, echo=print
             echo(f"  {_describe(graph, file)}\n      -> {os.path.relpath(file)}")
         written += result.written
     return written
+
+
+def add_demo_args(parser) -> None:
+    """Arguments of ``trinodes demo`` (the common flags are added by the command line)."""
+    parser.add_argument("-o", "--output", default="trinodes-demo",
+                        help="output folder (default ./trinodes-demo)")
+
+
+def cmd_demo(args) -> int:
+    run_demo(args.output, ocio=args.ocio)
+    return EXIT_OK

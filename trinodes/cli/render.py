@@ -1,35 +1,106 @@
 """
-``trinodes render GRAPH --frames ...``
-======================================
+``trinodes render``
+===================
 
-The command line of a shot render: ``--frames RANGE`` renders those frames locally on
-``--workers N`` processes (default one per core), or on the Dask cluster of ``--scheduler``
-(default ``$TRINODES_SCHEDULER``). Without ``--skip-bad-frames`` the first bad frame fails the
-render (exit status 2, the frame named); with it, bad frames are listed at the end and the exit
-status is :data:`EXIT_SKIPPED_FRAMES` (3).
+``trinodes render GRAPH`` renders a graph file; with ``--frames RANGE`` it renders those frames
+of a sequence graph locally on ``--workers N`` processes (default one per core), or on the Dask
+cluster of ``--scheduler`` (default ``$TRINODES_SCHEDULER``). Without ``--skip-bad-frames`` the
+first bad frame fails the render (exit status 2, the frame named); with it, bad frames are listed
+at the end and the exit status is :data:`EXIT_SKIPPED_FRAMES` (3).
 
-Public API: :func:`render_shot`, :func:`quality_options`, :func:`report`,
-:data:`EXIT_SKIPPED_FRAMES`.
+Public API: :func:`add_render_args`, :func:`cmd_render`, :func:`render_shot`,
+:func:`quality_options`, :func:`report`, :data:`EXIT_SKIPPED_FRAMES`.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 
 from ..bake import MAX_SIZE
+from ..engine import registry
 from ..engine.fuse import QUALITIES
 from ..engine.preview import SHAPERS
 from ..errors import Issue, ValidationError
 from ..frames import parse_frames
 from ..progress import Progress
-from .local import render_frames
-from .render import skipped_summary
+from ..sequence.dask import SCHEDULER_ENV, render_frames_dask
+from ..sequence.local import render_frames
+from ..sequence.render import skipped_summary
+from .options import EXIT_OK, EXIT_SKIPPED_FRAMES, add_graph_args, context_vars, load_graph
 
-__all__ = ["render_shot", "quality_options", "report", "EXIT_SKIPPED_FRAMES"]
+__all__ = ["add_render_args", "cmd_render", "render_shot", "quality_options", "report",
+           "EXIT_SKIPPED_FRAMES"]
 
-#: Exit status of a render that skipped at least one frame.
-EXIT_SKIPPED_FRAMES = 3
+def _whole_number(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+    return int(text)
+
+
+def add_render_args(parser):
+    """Arguments of ``trinodes render`` (the common flags are added by the command line)."""
+    add_graph_args(parser)
+
+    parser.add_argument("--cache", metavar="DIR", help="disk cache folder: re-rendering an "
+                        "unchanged graph skips outputs that are still as written")
+    parser.add_argument("--quality", default="exact", help="exact (default) or preview, for "
+                        "interactive use: chains holding structure nodes baked into a shaper + "
+                        "3-D LUT, chains of OCIO transforms fused with OCIO's fast log/pow")
+    parser.add_argument("--preview-size", type=int, default=33, metavar="N",
+                        help="preview LUT lattice points per axis (default 33)")
+    parser.add_argument("--preview-shaper", default="auto", metavar="NAME",
+                        help="preview LUT input shaper: auto (default), log, acescct, linear")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("--quiet", action="store_true", help="print nothing on success")
+    talk.add_argument("--verbose", action="store_true", help="print per-node timings")
+    parser.add_argument("--frames", metavar="RANGE", help="render these frames of a sequence "
+                        "graph: 1001-1100, 1001-1100x2, 1,5,10-20")
+    parser.add_argument("--workers", metavar="N", type=_whole_number, help="frames rendered at "
+                        "once on this machine (default: one per core)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="render the frames on "
+                        "this Dask cluster (default: $TRINODES_SCHEDULER with --frames)")
+    parser.add_argument("--skip-bad-frames", action="store_true", help="skip frames that fail "
+                        "(missing or unreadable) and list them at the end; exit status 3")
+
+
+def _check_renders_something(graph) -> None:
+    classes = [registry.get(nd.op) for nd in graph.nodes.values()]
+    if None in classes:
+        return                                   # an unknown op: validation names it
+    if not any(cls.sink for cls in classes):
+        sinks = ", ".join(op for op in registry.ops() if registry.get(op).sink)
+        raise ValidationError([Issue("/nodes", f"nothing to render: no node writes a file "
+                                                f"(add one of: {sinks})")], graph.path)
+
+
+def cmd_render(args) -> int:
+    graph = load_graph(args)
+    _check_renders_something(graph)
+    if args.frames is not None or args.scheduler or args.workers or args.skip_bad_frames:
+        return render_shot(args, graph, context_vars(args))
+    options = quality_options(args)
+    progress = Progress(quiet=args.quiet)
+    result = graph.render(ocio=args.ocio, context_vars=context_vars(args), progress=progress,
+                          disk_cache=args.cache, check_files=True, **options)
+    parts = [f"{len(result.evaluated)} nodes"]
+    for label, names in (("from cache", result.from_cache), ("fused", result.fused),
+                         ("baked into a preview LUT", result.baked),
+                         ("streamed", result.streamed), ("outputs up to date", result.up_to_date)):
+        if names:
+            parts.append(f"{len(names)} {label}")
+    n = len(result.written)
+    progress.finish(", ".join(parts) + f"; {n} file{'' if n == 1 else 's'} written,")
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if args.verbose:
+        for name, seconds in result.timings.items():
+            print(f"  {name:<24} {seconds * 1000:9.1f} ms", file=sys.stderr)
+    if not args.quiet:
+        for path in result.written:
+            print(path)
+    return EXIT_OK
 
 
 def _scheduler(args):
@@ -38,8 +109,6 @@ def _scheduler(args):
                                      "give --workers or --scheduler, not both")])
     if args.workers:
         return None  # an explicit local render, whatever $TRINODES_SCHEDULER says
-    from .dask import SCHEDULER_ENV  # function-level: dask is an optional extra
-
     return args.scheduler or os.environ.get(SCHEDULER_ENV) or None
 
 
@@ -90,8 +159,6 @@ def render_shot(args, graph, context_vars: dict) -> int:
                    skip_bad_frames=args.skip_bad_frames, progress=progress,
                    options=quality_options(args))
     if scheduler:
-        from .dask import render_frames_dask  # function-level: dask is an optional extra
-
         shot = render_frames_dask(graph, frames, scheduler, **options)
     else:
         shot = render_frames(graph, frames, workers=args.workers, **options)

@@ -2,14 +2,15 @@
 Shots: image sequences, stable structures across frames, parallel and cluster rendering
 ======================================================================================
 
-- :mod:`.patterns`: frame patterns in paths (``plate.####.exr``, ``plate.%04d.exr``,
-  ``plate.@@@.exr``; one digit per ``#`` or ``@``, as in Nuke) and frame ranges (``1001-1100x2``).
+- :mod:`trinodes.frames` (on the ground floor, re-exported here): frame patterns in paths
+  (``plate.####.exr``, ``plate.%04d.exr``, ``plate.@@@.exr``; one digit per ``#`` or ``@``, as in
+  Nuke) and frame ranges (``1001-1100x2``).
 - :mod:`.substitute`: the graph of one frame (``${frame}`` in parameters, patterns in paths).
 - :mod:`.shot`: ``fit_structure``'s ``frames`` (fit once on reference frames, hold) and ``track``
   (per-frame structures of the track pre-pass) modes; :mod:`.track`: the pre-pass.
 - :mod:`.local`: frames in parallel on this machine; :mod:`.dask`: on a Dask cluster (optional
   extra ``trinodes[dask]``, imported only when used); :mod:`.render`: what both share.
-- :mod:`.command`: ``trinodes render GRAPH --frames RANGE``.
+- :mod:`trinodes.cli.render`: ``trinodes render GRAPH --frames RANGE``.
 
 Public API: :func:`render_frames`, :func:`render_frames_dask`, :func:`frame_graph`,
 :func:`parse_frames`, :func:`format_frames`, :func:`expand_frame`, :func:`has_frame_pattern`,

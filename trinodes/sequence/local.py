@@ -116,7 +116,7 @@ def render_frames(graph, frames, workers: int | None = None, ocio=None, context_
     graph : Graph
         The shot's graph (frame patterns and ``${frame}`` in its parameters).
     frames : iterable of int
-        Frames to render (:func:`~trinodes.sequence.patterns.parse_frames` reads ``1001-1100``).
+        Frames to render (:func:`~trinodes.frames.parse_frames` reads ``1001-1100``).
     workers : int, optional
         Worker processes (default: one per core, at most one per frame).
     ocio, context_vars

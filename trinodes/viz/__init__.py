@@ -9,8 +9,9 @@ no window, no network).
 
 Public API: :func:`plot_cloud`, :func:`cloud_points`, :func:`contact_sheet` (re-exported lazily),
 and the modules :mod:`.cloud`, :mod:`.sheet`, :mod:`.images` (colour-managed glue),
-:mod:`.figure` (exact-size figures, PNG writing), :mod:`.commands` (``trinodes plot`` and
-``trinodes compare``).
+:mod:`.figure` (exact-size figures, PNG writing), :mod:`.nodes` (the ``plot_cloud`` node). The
+commands ``trinodes plot`` and ``trinodes compare`` are :mod:`trinodes.cli.plot` and
+:mod:`trinodes.cli.compare`.
 
 Importing this package imports neither matplotlib nor the drawing modules; they load on first use.
 

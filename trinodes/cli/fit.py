@@ -1,0 +1,86 @@
+"""
+``trinodes fit``
+================
+
+``trinodes fit IMAGE -k 3 -o structure.json`` fits a triangular structure to an image's colours
+(a graph read -> fit_structure -> write_structure) and prints its vertices, hue angles and pixel
+shares.
+
+Public API: :func:`add_fit_args`, :func:`fit_graph`, :func:`cmd_fit`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+from ..engine.graph import Graph
+from .options import EXIT_OK, context_vars
+
+__all__ = ["add_fit_args", "fit_graph", "cmd_fit"]
+
+
+def _rgb(text: str) -> list:
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected R,G,B (three numbers), got {text!r}")
+    return values
+
+
+def add_fit_args(parser):
+    """Arguments of ``trinodes fit`` (the common flags are added by the command line)."""
+    parser.add_argument("image", help="image file")
+    parser.add_argument("-k", type=int, default=3, help="number of triangles (default 3)")
+    parser.add_argument("--colorspace", default="auto", help="colour space of the file (default auto)")
+    parser.add_argument("--init", type=_rgb, nargs="+", metavar="R,G,B", help="initial vertices")
+    parser.add_argument("--black", type=_rgb, default=[0.0, 0.0, 0.0], metavar="R,G,B")
+    parser.add_argument("--white", type=_rgb, default=[1.0, 1.0, 1.0], metavar="R,G,B")
+    parser.add_argument("--mask", metavar="MATTE", help="matte file: which pixels count")
+    parser.add_argument("--fit-extent", action="store_true", help="also fit radii and heights")
+    parser.add_argument("--working-space", default="scene_linear", help="working space")
+    parser.add_argument("-o", "--output", default="structure.json", help="structure file to write")
+
+
+def fit_graph(args):
+    """The graph that ``trinodes fit`` renders: read -> fit_structure -> write_structure."""
+
+    g = Graph(color={"working_space": args.working_space})
+    g.add("src", "read", path=os.path.abspath(args.image), colorspace=args.colorspace)
+    fit = {"k": args.k, "black": args.black, "white": args.white, "fit_extent": args.fit_extent}
+    if args.init:
+        fit["init"] = args.init
+    inputs = {"image": "src"}
+    if args.mask:
+        g.add("matte", "read", path=os.path.abspath(args.mask), colorspace="data")
+        inputs["weights"] = "matte"
+    g.add("fit", "fit_structure", inputs=inputs, **fit)
+    g.add("out", "write_structure", inputs={"structure": "fit"}, path=os.path.abspath(args.output))
+    return g
+
+
+def cmd_fit(args) -> int:
+    g = fit_graph(args)
+    result = g.render(ocio=args.ocio, context_vars=context_vars(args), targets=["fit", "out"])
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    s = result.outputs["fit"]["structure"]
+    info = s.meta.get("fit", {})
+    share = info.get("share", [float("nan")] * s.k)
+    print(f"{args.image}: {s.k} triangles, axis {_fmt(s.black)} -> {_fmt(s.white)}, "
+          f"{info.get('iterations', '?')} iterations, "
+          f"{'converged' if info.get('converged') else 'not converged'}")
+    for i, (vertex, theta) in enumerate(zip(s.vertices, np.degrees(s.angles()))):
+        name = s.names[i] if s.names else ""
+        print(f"  {i} {name:<9} vertex {_fmt(vertex)}  hue {theta:7.2f} deg  share {share[i]:6.1%}")
+    print(f"wrote {result.written[0]}")
+    return EXIT_OK
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.4f}" for x in v) + ")"
