@@ -26,17 +26,11 @@ Examples
 from __future__ import annotations
 
 from ..frames import expand_frame, format_frames, has_frame_pattern, parse_frames
+from .dask import render_frames_dask
+from .local import render_frames
+from .render import ShotResult
+from .substitute import frame_graph
+from .track import track_shot
 
 __all__ = ["render_frames", "render_frames_dask", "frame_graph", "parse_frames", "format_frames",
            "expand_frame", "has_frame_pattern", "track_shot", "ShotResult"]
-
-_LAZY = {"render_frames": ".local", "render_frames_dask": ".dask", "frame_graph": ".substitute",
-         "track_shot": ".track", "ShotResult": ".render"}
-
-
-def __getattr__(name):  # the engine-dependent parts load on first use (no import cycles)
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name], __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

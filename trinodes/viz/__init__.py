@@ -7,13 +7,13 @@ a structure's axis and triangles (:mod:`.cloud`), and labelled before/after cont
 (:mod:`.sheet`). Both write ordinary PNG files, rendered off-screen (matplotlib's Agg renderer;
 no window, no network).
 
-Public API: :func:`plot_cloud`, :func:`cloud_points`, :func:`contact_sheet` (re-exported lazily),
+Public API: :func:`plot_cloud`, :func:`cloud_points`, :func:`contact_sheet` (re-exported),
 and the modules :mod:`.cloud`, :mod:`.sheet`, :mod:`.images` (colour-managed glue),
 :mod:`.figure` (exact-size figures, PNG writing), :mod:`.nodes` (the ``plot_cloud`` node). The
 commands ``trinodes plot`` and ``trinodes compare`` are :mod:`trinodes.cli.plot` and
 :mod:`trinodes.cli.compare`.
 
-Importing this package imports neither matplotlib nor the drawing modules; they load on first use.
+Importing this package never imports matplotlib: the drawing functions load it on first use.
 
 Examples
 --------
@@ -24,14 +24,7 @@ Examples
 
 from __future__ import annotations
 
-import importlib
+from .cloud import cloud_points, plot_cloud
+from .sheet import contact_sheet
 
 __all__ = ["plot_cloud", "cloud_points", "contact_sheet"]
-
-_LAZY = {"plot_cloud": ".cloud", "cloud_points": ".cloud", "contact_sheet": ".sheet"}
-
-
-def __getattr__(name):
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name], __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,8 +24,8 @@ import os
 
 import numpy as np
 
-from ..files import atomic_path
 from ..errors import ImageIOError
+from ..files import atomic_path
 
 __all__ = ["new_figure", "figure_pixels", "write_png", "DPI", "MAX_SIDE"]
 
