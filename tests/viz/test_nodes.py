@@ -102,5 +102,6 @@ def test_bad_use_is_reported(files):
 def test_loading_the_nodes_does_not_import_matplotlib():
     import subprocess
 
-    code = "import sys, trinodes; trinodes.load_builtin_nodes(); sys.exit('matplotlib' in sys.modules)"
+    code = ("import sys, trinodes; trinodes.load_builtin_nodes(); "
+            "sys.exit('matplotlib' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

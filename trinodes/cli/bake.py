@@ -20,7 +20,7 @@ __all__ = ["add_bake_args", "cmd_bake"]
 
 
 def add_bake_args(parser) -> None:
-    """Arguments of ``trinodes bake`` (imports nothing heavy: the parser is built for every command)."""
+    """Arguments of ``trinodes bake`` (the common flags are added by the command line)."""
     parser.add_argument("graph", help="graph file (.json)")
     parser.add_argument("--from", dest="from_node", required=True, metavar="NODE",
                         help="first node of the section")

@@ -7,7 +7,8 @@ What the commands read from their arguments in the same way: the flags every com
 ``--ocio-context`` variables, and, for the picture commands (``plot``, ``compare``), the colour
 flags, the colour context and the PNG output check; and the exit statuses of every command.
 
-Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`, :func:`add_graph_args`, :func:`context_vars`,
+Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
+:func:`add_graph_args`, :func:`context_vars`,
 :func:`load_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
 :func:`check_picture_output`.
 """
@@ -22,7 +23,8 @@ from ..engine.graph import Graph, parse_set
 from ..errors import ImageIOError, Issue, ValidationError
 
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
-           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_graph_args", "context_vars", "load_graph", "add_colour_args",
+           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_graph_args", "context_vars",
+           "load_graph", "add_colour_args",
            "positive", "color_context", "check_picture_output"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_SKIPPED_FRAMES = 0, 1, 2, 3

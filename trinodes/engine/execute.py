@@ -19,11 +19,11 @@ import networkx as nx
 from ..errors import NodeError, TrinodesError
 from . import registry
 from .cache import DiskCache, MemoryCache, content_key
-from .refs import parse_ref
 from .kinds import accepts, kind_of
 from .node import RenderContext
 from .params import Params
 from .pixels import blend, converted_image, mask_weight
+from .refs import parse_ref
 from .fuse import QUALITIES, bakes_node, fused_apply, is_baked, plan_fusion, preview_fuses
 from .stream import DEFAULT_STRIP_ROWS, plan_streams, run_stream_pass
 from .validate import build_dag

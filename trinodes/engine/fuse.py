@@ -45,10 +45,10 @@ import PyOpenColorIO as ocio
 
 from ..color.apply import LINE_PIXELS, apply_processor
 from ..color.image import Image
-from .refs import parse_ref
+from . import preview  # the module: its bake_chain is looked up at each call
 from .node import ColorNode
 from .pixels import premultiply, unpremultiply
-from .preview import PREVIEW_OPTIMIZATION, bake_chain, preview_processor
+from .refs import parse_ref
 
 __all__ = ["QUALITIES", "plan_fusion", "fused_apply", "is_baked", "bakes_node", "preview_fuses",
            "clear_bakes", "apply_processor", "LINE_PIXELS"]
@@ -166,14 +166,14 @@ def _group_transform(executor, group, image_space):
 
 def _build_processor(executor, group, image_space):
     if is_baked(executor, group):
-        transform, space, _ = bake_chain(executor, group, image_space,
-                                         size=getattr(executor, "preview_size", 33),
-                                         shaper=getattr(executor, "preview_shaper", "auto"))
-        return preview_processor(transform), space
+        transform, space, _ = preview.bake_chain(executor, group, image_space,
+                                                 size=getattr(executor, "preview_size", 33),
+                                                 shaper=getattr(executor, "preview_shaper", "auto"))
+        return preview.preview_processor(transform), space
     transform, space = _group_transform(executor, group, image_space)
     fast = executor.quality == "preview"
-    return executor.color.transform_processor(transform, PREVIEW_OPTIMIZATION if fast else None), \
-        space
+    optimization = preview.PREVIEW_OPTIMIZATION if fast else None
+    return executor.color.transform_processor(transform, optimization), space
 
 
 def _bake_key(executor, group, image_space) -> str | None:

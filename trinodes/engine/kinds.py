@@ -22,7 +22,7 @@ __all__ = ["IMAGE", "MASK", "register_kind", "accepts", "kind_of", "codec", "Cod
 
 
 class Codec(NamedTuple):
-    """How a kind's values are kept as JSON: ``encode(value) -> dict``, ``decode(dict) -> value``."""
+    """How a kind's values are kept as JSON: ``encode(value) -> dict``, ``decode(dict)``."""
 
     encode: Callable
     decode: Callable

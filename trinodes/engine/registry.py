@@ -22,7 +22,8 @@ from importlib.metadata import entry_points
 from ..errors import PluginWarning
 from .node import Node
 
-__all__ = ["register", "unregister", "get", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP", "registry"]
+__all__ = ["register", "unregister", "get", "ops", "suggest", "load_plugins", "ENTRY_POINT_GROUP",
+           "registry"]
 
 ENTRY_POINT_GROUP = "trinodes.nodes"
 _REGISTRY: dict = {}

@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 
 from ..color.image import Image, Mask
 from .fuse import fused_apply
-from .refs import parse_ref
 from .node import ColorNode, Node
 from .pixels import blend, color_pixels, mask_weight
+from .refs import parse_ref
 
 __all__ = ["StreamRegion", "plan_streams", "run_stream_pass", "overrides", "DEFAULT_STRIP_ROWS"]
 

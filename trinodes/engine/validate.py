@@ -22,9 +22,9 @@ import networkx as nx
 
 from ..color.config import ColorContext, resolve_config
 from ..errors import ColorError, Issue, TrinodesError
-from .refs import parse_ref
 from .kinds import accepts
 from .params import FilePath
+from .refs import parse_ref
 from . import registry
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",

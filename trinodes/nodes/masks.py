@@ -271,7 +271,7 @@ class StructureLayer(Node):
     )
 
     def compute(self, inputs, p, ctx):
-        from ..method.layers import structure_layers  # function-level: numba kernels, compiled on first use
+        from ..method.layers import structure_layers  # numba: compiles on import
 
         image = inputs["image"]
         structure = check_structure_space(inputs["structure"], ctx)

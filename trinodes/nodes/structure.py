@@ -169,7 +169,7 @@ class FitStructure(Node):
         return weights
 
     def _fit(self, colors, weights, p, ctx, min_chroma):
-        from ..method.fit import fit_structure  # function-level: numba kernels, compiled on first use
+        from ..method.fit import fit_structure  # numba: compiles on import
 
         return fit_structure(
             colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
@@ -219,7 +219,7 @@ class _HistogramAccumulator:
         self.points, self.weights, self.count, self.pixels = [], [], 0, []
 
     def add(self, strip, row):
-        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
+        from ..method.fit import color_histogram  # numba: compiles on import
 
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
         weights = self.node._weights(strip, self.mask, self.ctx, rows)
@@ -241,7 +241,7 @@ class _HistogramAccumulator:
         return points, weights
 
     def _compact(self):
-        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
+        from ..method.fit import color_histogram  # numba: compiles on import
 
         points, weights = self._merged()
         points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
@@ -333,7 +333,7 @@ class Recolor(ColorNode):
     inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
 
     def prepare(self, inputs, p, ctx):
-        from ..method.recolor import recolor_warnings  # function-level: numba kernels, compiled on first use
+        from ..method.recolor import recolor_warnings  # numba: compiles on import
 
         source = check_structure_space(inputs["source"], ctx).validate("source")
         target = check_structure_space(inputs["target"], ctx).validate("target")
@@ -344,7 +344,7 @@ class Recolor(ColorNode):
         return source, target
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.recolor import recolor  # function-level: numba kernels, compiled on first use
+        from ..method.recolor import recolor  # numba: compiles on import
 
         return recolor(rgb, *state)
 
@@ -373,7 +373,7 @@ class StructuralFilter(ColorNode):
         return structure
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.filter import structural_filter  # function-level: numba kernels, compiled on first use
+        from ..method.filter import structural_filter  # numba: compiles on import
 
         return structural_filter(rgb, state, factor=p.factor, mode=p.mode, sigma=p.sigma)
 
@@ -442,7 +442,7 @@ class GamutReproject(ColorNode):
         return space, axis[0], axis[1]
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.gamut import gamut_reproject  # function-level: numba kernels, compiled on first use
+        from ..method.gamut import gamut_reproject  # numba: compiles on import
 
         if p.method == "aces_rgc":
             return ctx.color.apply(state, rgb)

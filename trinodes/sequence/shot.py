@@ -103,7 +103,7 @@ class _Pool:
         self.points, self.weights, self.count = [], [], 0
 
     def add(self, image, mask) -> None:
-        from ..method.fit import color_histogram  # function-level: numba kernels, compiled on first use
+        from ..method.fit import color_histogram  # numba: compiles on import
         weights = self.node._weights(image, mask, self.ctx)
         rgb = linear_rgb(image, self.ctx).reshape(-1, 3)
         flat = None if weights is None else np.asarray(weights, np.float32).ravel()
@@ -256,7 +256,8 @@ class TrackMode:
         return tracked
 
 
-#: mode name -> what the mode does (``single`` is the node's own fit): the node's table, filled here.
+#: mode name -> what the mode does (``single`` is the node's own fit): the table of
+#: :data:`trinodes.nodes.structure.SHOT_MODES`, filled here.
 MODES = SHOT_MODES
 MODES.update({"frames": HeldMode(), "track": TrackMode()})
 

@@ -8,7 +8,7 @@ copy with rewritten parameters (the engine itself knows nothing of frames beyond
 - ``${frame}`` in any string parameter (also inside lists and objects) becomes the frame number;
   ``${frame:04d}`` takes a format spec. A parameter that is exactly ``"${frame}"`` becomes the
   integer, so numeric parameters can take it.
-- Frame patterns (``plate.####.exr``, see :mod:`trinodes.frames`) in the file-path parameters of nodes
+- Frame patterns (``plate.####.exr``, :mod:`trinodes.frames`) in the file-path parameters of nodes
   that do not expand them themselves (``read_structure``, ``write_structure``, plugins) become the
   frame's file. The ops in :data:`SELF_EXPANDING` keep their patterns and expand them from
   ``ctx.frame`` at render time (``read``/``write`` also work with ``Graph.render(frame=N)``).
