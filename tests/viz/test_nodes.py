@@ -12,12 +12,7 @@ from trinodes.color.io import write_image
 from trinodes.engine import Graph, registry
 from trinodes.errors import NodeError, TrinodesError
 from trinodes.method.structure import Structure
-
-VIZ_TESTS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "viz")
-if VIZ_TESTS not in sys.path:
-    sys.path.insert(0, VIZ_TESTS)
-
-from viz_helpers import assert_picture, read_png  # noqa: E402
+from viz_helpers import assert_picture, read_png
 
 
 @pytest.fixture(scope="module")

@@ -1,30 +1,15 @@
 """Contact sheets: valid PNGs, tiles placed pixel for pixel, labels drawn, common height."""
 
-import argparse
-import os
 
 import numpy as np
 import pytest
 
 from trinodes.color.config import ColorContext
 from trinodes.color.image import Image
-from trinodes.color.io import write_image
-from trinodes.errors import ImageIOError, TrinodesError
+from trinodes.errors import ImageIOError
 from trinodes.viz import images
-from trinodes.cli.compare import add_compare_args, cmd_compare
 from trinodes.viz.sheet import _layout, contact_sheet
-from viz_helpers import DATA, read_png
-
-
-def flat(height, width, rgb):
-    return np.broadcast_to(np.asarray(rgb, np.float32), (height, width, 3)).copy()
-
-
-def tile_box(sheet_tiles, index, title=None):
-    layout = _layout(sheet_tiles, None, title)
-    x, y, cell_width = layout.cell(index)
-    x += (cell_width - sheet_tiles[index].shape[1]) // 2
-    return layout, x, y
+from viz_helpers import flat, read_png, tile_box
 
 
 def test_tiles_are_placed_pixel_for_pixel(tmp_path):
@@ -90,57 +75,6 @@ def test_display_image_goes_through_the_display_view_and_composites_alpha():
     assert np.allclose(shown[:, 4:], (1.0, 0.0, 0.0))  # transparent: the background
     half = images.display_image(Image(flat(40, 60, 0.18), "ACEScg"), ctx, height=20)
     assert half.shape == (20, 30, 3) and np.allclose(half, 0.356, atol=2e-3)
-
-
-# ---- the command -----------------------------------------------------------------------------
-
-
-def compare_args(*argv):
-    parser = argparse.ArgumentParser()
-    add_compare_args(parser)
-    args = parser.parse_args(list(argv))
-    args.ocio, args.ocio_context, args.debug = None, [], False
-    return args
-
-
-def test_cmd_compare_photographs_of_different_sizes(tmp_path, capsys):
-    out = str(tmp_path / "sheet.png")
-    coffee, chelsea = os.path.join(DATA, "coffee.png"), os.path.join(DATA, "chelsea.png")
-    assert cmd_compare(compare_args(coffee, chelsea, "-o", out, "--labels", "cup", "cat")) == 0
-    spec, pixels = read_png(out)
-    assert pixels.reshape(-1, 3).std(axis=0).min() > 10
-    # both at the smaller height (300 px): 600x400 -> 450x300, 451x300 stays
-    layout = _layout([np.zeros((300, 450, 3)), np.zeros((300, 451, 3))], None, "t")
-    assert (spec.width, spec.height) == layout.size
-    assert out in capsys.readouterr().out
-
-
-def test_cmd_compare_converts_through_the_default_display_view(tmp_path):
-    ctx = ColorContext.from_sources(env={})
-    src = str(tmp_path / "grey.exr")
-    write_image(Image(flat(64, 64, 0.18), "ACEScg"), src, ctx, bit_depth="float")
-    out = str(tmp_path / "sheet.png")
-    assert cmd_compare(compare_args(src, src, "-o", out, "--height", "32")) == 0
-    _, pixels = read_png(out)
-    tiles = [np.zeros((32, 32, 3))] * 2
-    layout, x, y = tile_box(tiles, 0, title="t")
-    assert np.all(np.abs(pixels[y:y + 32, x:x + 32].astype(int) - 91) <= 1)  # 0.356 * 255
-
-
-@pytest.mark.parametrize("argv", [
-    ["{coffee}", "{coffee}", "--labels", "only one"],
-    ["{coffee}", "missing.exr"],
-    ["{coffee}", "-o", "{tmp}/sheet.jpg"],
-    ["{coffee}", "--display", "no such display"],
-])
-def test_cmd_compare_bad_input(tmp_path, argv):
-    argv = [a.format(coffee=os.path.join(DATA, "coffee.png"), tmp=tmp_path) for a in argv]
-    if "-o" not in argv:
-        argv += ["-o", str(tmp_path / "sheet.png")]
-    with pytest.raises(TrinodesError) as info:
-        cmd_compare(compare_args(*argv))
-    assert "\n" not in str(info.value)
-    assert not os.path.exists(tmp_path / "sheet.png")
 
 
 def test_write_png_errors(tmp_path):

@@ -5,7 +5,9 @@ import os
 import numpy as np
 import OpenImageIO as oiio
 
-DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
+from trinodes.viz.sheet import _layout
+
+DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 
 
 def read_png(path):
@@ -28,3 +30,16 @@ def assert_picture(path, size):
     assert spec.nchannels == 3
     assert pixels.reshape(-1, 3).std(axis=0).min() > 10  # not blank
     return pixels
+
+
+def flat(height, width, rgb):
+    """A flat colour image, ``(height, width, 3)`` float32."""
+    return np.broadcast_to(np.asarray(rgb, np.float32), (height, width, 3)).copy()
+
+
+def tile_box(sheet_tiles, index, title=None):
+    """The layout of a contact sheet of ``sheet_tiles`` and where tile ``index`` lands."""
+    layout = _layout(sheet_tiles, None, title)
+    x, y, cell_width = layout.cell(index)
+    x += (cell_width - sheet_tiles[index].shape[1]) // 2
+    return layout, x, y
