@@ -8,6 +8,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
+import trinodes.engine.graph as graph_module
 import trinodes.engine.plan as plan_module
 import trinodes.engine.validate as validate_module
 from image_files import write_image
@@ -52,6 +53,7 @@ def counts(monkeypatch):
 
     monkeypatch.setattr(validate_module, "build_dag", counting_build)
     monkeypatch.setattr(plan_module, "build_dag", counting_build)
+    monkeypatch.setattr(graph_module, "build_dag", counting_build)
     monkeypatch.setattr(oiio.ImageInput, "open", staticmethod(counting_open))
     monkeypatch.setattr(plan_module, "RenderContext", counting_context)
     return seen

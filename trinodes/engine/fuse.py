@@ -164,8 +164,8 @@ def _build_processor(executor, group, image_space):
         return preview.preview_processor(transform), space
     transform, space = _group_transform(executor, group, image_space)
     fast = executor.quality == "preview"
-    return executor.color.transform_processor(transform, preview.PREVIEW_OPTIMIZATION if fast else None), \
-        space
+    optimization = preview.PREVIEW_OPTIMIZATION if fast else None
+    return executor.color.transform_processor(transform, optimization), space
 
 
 def _bake_key(executor, group, image_space) -> str | None:

@@ -34,6 +34,7 @@ import numpy as np
 
 from .kinds import IMAGE, MASK
 from .params import Bool, Float, Params, String
+from .pixels import run_color_node
 
 __all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS"]
 
@@ -257,6 +258,4 @@ class ColorNode(Node):
         return ctx.color.apply(state, rgb)
 
     def compute(self, inputs, p, ctx):
-        from .pixels import run_color_node
-
         return {"image": run_color_node(self, inputs, p, ctx)}

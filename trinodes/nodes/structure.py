@@ -16,20 +16,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine import (IMAGE, MASK, REQUIRED, STRUCTURE, Bool, Choice, ColorNode, ColorSpace,
-                      FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, String,
-                      Vector, register)
+from ..engine import (IMAGE, MASK, REQUIRED, Bool, Choice, ColorNode, ColorSpace, FilePath, Float,
+                      FloatOrList, Input, Int, JSONValue, Node, Output, String, Vector, register)
+from ..engine.pixels import mask_weight, unpremultiply
 from ..errors import Issue, StructureError
-from .io import file_identity
+from ..files import file_identity
+from ..method.edit import edit_structure
+from ..method.names import vertex_names
+from ..method.structure import Structure
+from ..names import NameTable
+from .kinds import STRUCTURE
 
 __all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
-           "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space"]
+           "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space",
+           "SHOT_MODES", "mode_issues"]
+
+#: ``fit_structure``'s shot modes besides ``single``, mode name -> what the mode does
+#: (``issues``, ``key_extra``, ``structure``). They render the node's upstream at other frames,
+#: which is the shot layer's work: :mod:`trinodes.sequence.shot` fills this table, and
+#: :func:`trinodes.load_builtin_nodes` imports it with the nodes.
+SHOT_MODES = NameTable("mode")
+
+
+def mode_issues(params: dict, where: str) -> list:
+    """Validation issues of ``fit_structure``'s shot parameters for its ``mode``."""
+    mode = SHOT_MODES.get(params.get("mode"))
+    return [] if mode is None else mode.issues(params, where)
 
 
 def linear_rgb(image, ctx) -> np.ndarray:
     """Unpremultiplied colour of ``image`` in the working space, ``(H, W, 3)`` float32."""
-    from ..engine.pixels import unpremultiply
-
     rgb = image.rgb if image.alpha is None else unpremultiply(image.rgb, image.alpha)
     return ctx.color.convert(np.array(rgb), image.colorspace, ctx.color.working_space)
 
@@ -67,9 +83,6 @@ def _edits_issues(value, where):
 def _dry_run_edits(edits) -> list:
     """Validate edits before any structure exists: apply them to a stand-in structure with enough
     triangles and every name the edits use (so only index and name checks are left for render)."""
-    from ..method.edit import edit_structure
-    from ..method.structure import Structure
-
     refs = [e.get("triangle") for e in edits]
     names = sorted({r for r in refs if isinstance(r, str)})
     count = max([r + 1 for r in refs if isinstance(r, int) and not isinstance(r, bool) and r >= 0]
@@ -136,22 +149,16 @@ class FitStructure(Node):
     )
 
     def check(self, params, where, ctx):
-        from ..sequence.shot import mode_issues
-
         return mode_issues(params, where)
 
     def key_extra(self, p, ctx):
         if p.mode == "single":
             return ""
-        from ..sequence.shot import MODES
-
-        return MODES[p.mode].key_extra(self, p, ctx)
+        return SHOT_MODES[p.mode].key_extra(self, p, ctx)
 
     @staticmethod
     def _weights(image, mask, ctx, rows=None):
         """Pixel weights: the ``weights`` mask (rows ``rows`` of it for a strip) times alpha."""
-        from ..engine.pixels import mask_weight
-
         weights = None
         if mask is not None:
             size = image.size if rows is None else (image.size[0], mask.size[1])
@@ -163,7 +170,7 @@ class FitStructure(Node):
         return weights
 
     def _fit(self, colors, weights, p, ctx, min_chroma):
-        from ..method.fit import fit_structure
+        from ..method.fit import fit_structure  # numba: compiles on import
 
         return fit_structure(
             colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
@@ -173,9 +180,7 @@ class FitStructure(Node):
 
     def compute(self, inputs, p, ctx):
         if p.mode != "single":
-            from ..sequence.shot import MODES
-
-            return {"structure": MODES[p.mode].structure(self, p, ctx)}
+            return {"structure": SHOT_MODES[p.mode].structure(self, p, ctx)}
         image = inputs["image"]
         weights = self._weights(image, inputs.get("weights"), ctx)
         structure = self._fit(linear_rgb(image, ctx), weights, p, ctx, p.min_chroma)
@@ -183,14 +188,14 @@ class FitStructure(Node):
 
     def stream_accumulator(self, inputs, p, ctx):
         if p.mode != "single":
+            # function-level, and the one import of nodes/ from sequence/ left: the shot modes'
+            # stream consumer goes with the pooled histogram type (method/histogram.py)
             from ..sequence.shot import ShotAccumulator
 
             return ShotAccumulator(self, p, ctx)
         return _HistogramAccumulator(self, inputs, p, ctx)
 
     def _finish(self, structure, ctx):
-        from ..method.names import vertex_names
-
         if structure.names is None:
             structure = structure.replace(names=vertex_names(structure.angles()))
         for i in structure.meta.get("fit", {}).get("empty", []):
@@ -215,7 +220,7 @@ class _HistogramAccumulator:
         self.points, self.weights, self.count, self.pixels = [], [], 0, []
 
     def add(self, strip, row):
-        from ..method.fit import color_histogram
+        from ..method.fit import color_histogram  # numba: compiles on import
 
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
         weights = self.node._weights(strip, self.mask, self.ctx, rows)
@@ -237,7 +242,7 @@ class _HistogramAccumulator:
         return points, weights
 
     def _compact(self):
-        from ..method.fit import color_histogram
+        from ..method.fit import color_histogram  # numba: compiles on import
 
         points, weights = self._merged()
         points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
@@ -270,8 +275,6 @@ class ReadStructure(Node):
         return file_identity(ctx.path(p.path))
 
     def compute(self, inputs, p, ctx):
-        from ..method.structure import Structure
-
         structure = Structure.load(ctx.path(p.path))
         structure.validate("target")
         return {"structure": check_structure_space(structure, ctx)}
@@ -314,8 +317,6 @@ class EditStructure(Node):
     params = (JSONValue("edits", [], validator=_edits_issues, doc="List of edits."),)
 
     def compute(self, inputs, p, ctx):
-        from ..method.edit import edit_structure
-
         if not p.edits:  # the default passes the structure on as it is
             return {"structure": inputs["structure"]}
         return {"structure": edit_structure(inputs["structure"], p.edits)}
@@ -333,7 +334,7 @@ class Recolor(ColorNode):
     inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
 
     def prepare(self, inputs, p, ctx):
-        from ..method.recolor import recolor_warnings
+        from ..method.recolor import recolor_warnings  # numba: compiles on import
 
         source = check_structure_space(inputs["source"], ctx).validate("source")
         target = check_structure_space(inputs["target"], ctx).validate("target")
@@ -344,7 +345,7 @@ class Recolor(ColorNode):
         return source, target
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.recolor import recolor
+        from ..method.recolor import recolor  # numba: compiles on import
 
         return recolor(rgb, *state)
 
@@ -373,7 +374,7 @@ class StructuralFilter(ColorNode):
         return structure
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.filter import structural_filter
+        from ..method.filter import structural_filter  # numba: compiles on import
 
         return structural_filter(rgb, state, factor=p.factor, mode=p.mode, sigma=p.sigma)
 
@@ -442,7 +443,7 @@ class GamutReproject(ColorNode):
         return space, axis[0], axis[1]
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.gamut import gamut_reproject
+        from ..method.gamut import gamut_reproject  # numba: compiles on import
 
         if p.method == "aces_rgc":
             return ctx.color.apply(state, rgb)

@@ -22,11 +22,22 @@ Public API: :class:`FrameJob`, :class:`FrameOutcome`, :class:`ShotResult`, :clas
 from __future__ import annotations
 
 import functools
+import os
 import time
 from dataclasses import dataclass, field, replace
 
+from ..engine import registry
+from ..engine.graph import Graph
+from ..engine.node import RenderContext
+from ..engine.params import FilePath
+from ..engine.plan import Plan
 from ..errors import FrameError, Issue, TrinodesError, ValidationError
-from .patterns import format_frames
+from ..frames import expand_frame, format_frames, has_frame_pattern
+from ..nodes.structure import FitStructure
+from ..threads import set_threads
+from .shot import MODES, node_params
+from .substitute import frame_graph
+from .track import track_shot
 
 __all__ = ["FrameJob", "FrameOutcome", "ShotResult", "ShotPlan", "PrepareOutcome", "render_frame",
            "prepare_shot", "gather", "skipped_summary", "with_threads", "budget"]
@@ -97,7 +108,6 @@ def budget(threads: int) -> None:
     (OpenEXR compression), so that workers x threads stays within the cores."""
     import OpenImageIO as oiio
 
-    from ..threads import set_threads
 
     set_threads(threads)
     oiio.attribute("threads", int(threads))
@@ -107,8 +117,6 @@ def budget(threads: int) -> None:
 @functools.lru_cache(maxsize=1)
 def _parsed(graph_json: str, source):
     """The graph of a job, parsed once per process (its memory cache then serves every frame)."""
-    from ..engine.graph import Graph
-
     return Graph.loads(graph_json, source)
 
 
@@ -126,8 +134,6 @@ def render_frame(job: FrameJob) -> FrameOutcome:
     >>> os.path.basename(outcome.written[0]), outcome.error
     ('f.0007.exr', None)
     """
-    from .substitute import frame_graph
-
     if job.threads:
         budget(job.threads)
     start = time.perf_counter()
@@ -154,22 +160,23 @@ class ShotPlan:
     context_vars: tuple
     disk_cache: str | None = None
     options: tuple = ()
+    bad: tuple = ()  # (frame, message) of frames whose input files are missing or unreadable
 
     @classmethod
     def make(cls, graph, frames, ocio=None, context_vars=None, disk_cache=None,
              options=None) -> "ShotPlan":
-        """Validate ``graph`` at its first frame and pin the OCIO config every worker loads.
+        """Validate ``graph`` at its first frame, check every frame's input files and pin the
+        OCIO config every worker loads.
 
         Raises
         ------
         ValidationError
             No frames, the graph (at the first frame) is invalid, or an output would be the same
             file at every frame.
+
+        Frames whose input files are missing or unreadable are listed in ``bad`` and get no job
+        (:meth:`check_inputs` refuses them before the first frame is rendered).
         """
-        import os
-
-        from .substitute import frame_graph
-
         frames = sorted(set(int(f) for f in frames))
         if not frames:
             raise ValidationError([Issue("--frames", "no frames to render")])
@@ -177,33 +184,47 @@ class ShotPlan:
         issues = _shared_output_issues(graph, frames)
         if issues:
             raise ValidationError(issues, graph.path)
+        bad = frame_input_problems(graph, frames, color)
         # workers resolve relative paths against the graph's folder, whatever their own folder
         source = os.path.abspath(graph.path or "untitled.json")
         return cls(graph.to_json(), source, frames, color.config_name,
                    tuple(sorted((context_vars or {}).items())),
                    os.path.abspath(disk_cache) if disk_cache else None,
-                   tuple(sorted((options or {}).items())))
+                   tuple(sorted((options or {}).items())), tuple(bad.items()))
 
     def job(self, frame: int, threads: int | None = None) -> FrameJob:
         return FrameJob(self.graph_json, self.source, frame, self.ocio, self.context_vars,
                         self.disk_cache, threads, self.options)
 
+    def check_inputs(self, skip_bad_frames: bool = False) -> None:
+        """Raise :class:`~trinodes.errors.FrameError` for the first frame whose input files are
+        missing or unreadable, unless ``skip_bad_frames`` (those frames are then skipped)."""
+        if self.bad and not skip_bad_frames:
+            raise FrameError(*self.bad[0])
+
     def jobs(self, threads: int | None = None) -> list:
-        return [self.job(f, threads) for f in self.frames]
+        """The jobs of the frames to render (not those in ``bad``)."""
+        bad = dict(self.bad)
+        return [self.job(f, threads) for f in self.frames if f not in bad]
+
+
+def frame_input_problems(graph, frames, color) -> dict:
+    """``{frame: message}`` of the frames whose input files are missing or whose header does
+    not read (each frame's graph planned and its inputs probed), in frame order."""
+    problems = {}
+    for frame in frames:
+        issues = Plan(frame_graph(graph, frame), color, frame=frame).file_issues()
+        if issues:
+            problems[frame] = str(issues[0])
+    return problems
 
 
 def _output_path(value, frame):
-    from .patterns import expand_frame, has_frame_pattern
-
     return expand_frame(value, frame) if has_frame_pattern(value) else value
 
 
 def _shared_output_issues(graph, frames) -> list:
     """Outputs (file paths of sink nodes) that two frames would both write."""
-    from ..engine import registry
-    from ..engine.params import FilePath
-    from .substitute import frame_graph
-
     if len(frames) < 2:
         return []
     a, b = frame_graph(graph, frames[0]), frame_graph(graph, frames[1])
@@ -243,9 +264,6 @@ def prepare_shot(plan: ShotPlan, threads: int | None = None,
     same structures. A held structure without a ``structures`` file is fitted by each process
     that needs it instead (once per process).
     """
-    from .substitute import frame_graph
-    from .track import track_shot
-
     if threads:
         budget(threads)
     start = time.perf_counter()
@@ -268,10 +286,6 @@ def prepare_shot(plan: ShotPlan, threads: int | None = None,
 
 def _hold(graph, name, frame, color, outcome) -> None:
     """Fit (or find current in its file) the held structure of ``frames``-mode node ``name``."""
-    from ..engine.node import RenderContext
-    from ..nodes.structure import FitStructure
-    from .shot import MODES, node_params
-
     ctx = RenderContext(color, graph.base_dir, name, frame, graph=graph, written=outcome.written)
     MODES["frames"].structure(FitStructure(), node_params(graph, name), ctx)
     outcome.warnings += [w for w in ctx.warnings if w not in outcome.warnings]
