@@ -4,9 +4,10 @@ Render progress
 
 A progress bar on stderr while a render runs when stderr is a terminal; otherwise (a render farm's
 log file) timestamped progress lines: one per frame of a shot, and one each 10 % of a single
-frame's nodes. Then one summary line. Nothing at all when quiet.
+frame's nodes. Then one summary line. Nothing at all when quiet. :class:`Log` is what a command
+prints at a log level (:data:`LOG_LEVELS`): errors, warnings, progress and results, debug details.
 
-Public API: :class:`Progress`, :data:`LOG_LEVELS`.
+Public API: :class:`Progress`, :class:`Log`, :data:`LOG_LEVELS`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress", "LOG_LEVELS"]
+__all__ = ["Progress", "Log", "LOG_LEVELS"]
 
 #: Log levels of the command line, least verbose first: ``error`` is ``--quiet`` (errors only),
 #: ``warning`` adds warnings, ``info`` (the default) progress, the summary and the written files,
@@ -92,3 +93,61 @@ class Progress:
         seconds = time.perf_counter() - self.start
         self.stream.write(f"rendered {summary} in {seconds:.2f} s\n")
         self.stream.flush()
+
+
+class Log:
+    """What a command prints at log level ``level`` (one of :data:`LOG_LEVELS`).
+
+    Warnings (``warning: ...``), information and debug lines go to stderr (``stream``, default
+    ``sys.stderr`` when written); :meth:`output` (a written file's path) goes to stdout (``out``,
+    default ``sys.stdout``) at ``info`` and ``debug``. Errors are the command line's to print,
+    at every level.
+
+    Examples
+    --------
+    >>> import io
+    >>> err, out = io.StringIO(), io.StringIO()
+    >>> log = Log("warning", err, out)
+    >>> log.warning("clipped"); log.info("3 nodes"); log.output("out.exr")
+    >>> err.getvalue(), out.getvalue()
+    ('warning: clipped\\n', '')
+    >>> Log("debug").enabled("info"), Log("error").enabled("warning")
+    (True, False)
+    """
+
+    def __init__(self, level: str = "info", stream=None, out=None):
+        if level not in LOG_LEVELS:
+            raise ValueError(f"unknown log level {level!r} (expected one of {', '.join(LOG_LEVELS)})")
+        self.level = level
+        self._stream = stream
+        self._out = out
+
+    @property
+    def stream(self):
+        return self._stream or sys.stderr
+
+    def enabled(self, level: str) -> bool:
+        """Whether messages of ``level`` are printed."""
+        return LOG_LEVELS.index(level) <= LOG_LEVELS.index(self.level)
+
+    def _write(self, level, text, stream) -> None:
+        if self.enabled(level):
+            stream.write(text + "\n")
+            stream.flush()
+
+    def warning(self, message: str) -> None:
+        self._write("warning", f"warning: {message}", self.stream)
+
+    def info(self, message: str) -> None:
+        self._write("info", message, self.stream)
+
+    def debug(self, message: str) -> None:
+        self._write("debug", message, self.stream)
+
+    def output(self, path: str) -> None:
+        """A file the command wrote, on stdout (one path a line)."""
+        self._write("info", str(path), self._out or sys.stdout)
+
+    def progress(self) -> Progress:
+        """The render's :class:`Progress`: silent below ``info``."""
+        return Progress(self.stream, quiet=not self.enabled("info"))

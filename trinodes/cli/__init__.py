@@ -3,18 +3,21 @@ The ``trinodes`` command
 ========================
 
 ``trinodes COMMAND ...``: one module per command (:mod:`.render`, :mod:`.validate`,
-:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`), the options
-they share in :mod:`.options`, and here the table of commands and :func:`main`, which turns
-errors into one line each on stderr and an exit status (:data:`~.options.EXIT_STATUSES`: 0
-success, 2 bad input, 3 frames skipped, 130 interrupted, 143 terminated, 1 internal error);
-``--debug`` adds the traceback. ``python -m trinodes.cli`` runs it too.
+:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`,
+:mod:`.schema`), the options they share in :mod:`.options`, and here the table of commands and
+:func:`main`, which turns errors into one line each on stderr and an exit status
+(:data:`~.options.EXIT_STATUSES`: 0 success, 2 bad input, 3 frames skipped, 130 interrupted, 143
+terminated, 1 internal error); ``--debug`` adds the traceback. With ``render --json`` an error is
+also a JSON object on stdout (``exit_status``, ``error``). The commands of :data:`LOGGED` take
+``--log-level`` (:func:`~.options.add_log_args`). ``python -m trinodes.cli`` runs it too.
 
-Public API: :func:`main`, :func:`build_parser`, :data:`COMMANDS`.
+Public API: :func:`main`, :func:`build_parser`, :data:`COMMANDS`, :data:`LOGGED`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -29,12 +32,13 @@ from .demo import add_demo_args, cmd_demo
 from .fit import add_fit_args, cmd_fit
 from .nodes import add_nodes_args, cmd_nodes
 from .options import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_STATUSES,
-                      EXIT_TERMINATED, add_common_args)
+                      EXIT_TERMINATED, add_common_args, add_log_args, log_streams)
 from .plot import add_plot_args, cmd_plot
 from .render import add_render_args, cmd_render
+from .schema import add_schema_args, cmd_schema
 from .validate import add_validate_args, cmd_validate
 
-__all__ = ["main", "build_parser", "COMMANDS"]
+__all__ = ["main", "build_parser", "COMMANDS", "LOGGED"]
 
 #: name -> (help, function adding arguments, function running the command)
 COMMANDS = {
@@ -47,7 +51,12 @@ COMMANDS = {
     "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", add_bake_args,
              cmd_bake),
     "demo": ("render the bundled example on the bundled photograph", add_demo_args, cmd_demo),
+    "schema": ("write the JSON Schema of graph files", add_schema_args, cmd_schema),
 }
+
+#: Commands with ``--log-level`` (``--quiet``, ``--verbose``) -> whether the command prints
+#: through its :class:`~trinodes.progress.Log` (else :func:`~.options.log_streams` filters it).
+LOGGED = {"render": True, "validate": True, "fit": False, "bake": False}
 
 DESCRIPTION = ("Colour work on images with triangular structures in linear RGB: render, check\n"
                "and inspect graphs of nodes, fit and draw structures, export looks.")
@@ -70,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (help_text, add_args, _) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         add_args(p)
+        if name in LOGGED:
+            add_log_args(p)
         add_common_args(p)
     return parser
 
@@ -83,11 +94,14 @@ def main(argv=None) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt) \
         if threading.current_thread() is threading.main_thread() else None
     try:
+        if LOGGED.get(args.command) is False:
+            with log_streams(args.log_level):
+                return run(args)
         return run(args)
     except ValidationError as exc:
         for line in str(exc).splitlines():
             print(f"trinodes: error: {line}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _json_error(args, EXIT_BAD_INPUT, str(exc))
     except TrinodesError as exc:
         where = getattr(args, "graph", None)
         text = str(exc)
@@ -96,10 +110,11 @@ def main(argv=None) -> int:
         print(f"trinodes: error: {text}", file=sys.stderr)
         if args.debug:
             traceback.print_exc()
-        return EXIT_BAD_INPUT
+        return _json_error(args, EXIT_BAD_INPUT, text)
     except KeyboardInterrupt as exc:
         print("trinodes: interrupted", file=sys.stderr)
-        return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
+        code = EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
+        return _json_error(args, code, "interrupted")
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")
         return EXIT_OK
@@ -108,10 +123,22 @@ def main(argv=None) -> int:
               + ("" if args.debug else " (run with --debug for the traceback)"), file=sys.stderr)
         if args.debug:
             traceback.print_exc()
-        return EXIT_INTERNAL
+        return _json_error(args, EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}")
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _json_error(args, code: int, message: str) -> int:
+    """With ``--json``, the error as a JSON object on stdout too (``error``: its first line,
+    ``errors``: every line, as on stderr); returns ``code``."""
+    if getattr(args, "json", False):
+        graph = getattr(args, "graph", None)
+        lines = message.splitlines() or [message]
+        error = {"graph": os.path.abspath(graph) if graph else None, "exit_status": code,
+                 "error": lines[0], "errors": lines}
+        print(json.dumps(error, indent=2))
+    return code
 
 
 class _Terminated(KeyboardInterrupt):

@@ -3,11 +3,13 @@ Command-line options shared by the ``trinodes`` commands
 ========================================================
 
 What the commands read from their arguments in the same way: the flags every command takes
-(``--ocio``, ``--ocio-context``, ``--debug``), the graph file with its ``--set`` overrides, the
-``--ocio-context`` variables, and, for the picture commands (``plot``, ``compare``), the colour
+(``--ocio``, ``--ocio-context``, ``--debug``), the log level of the commands that render or check
+(``--log-level``, ``--quiet``, ``--verbose``), the graph file with its ``--set`` overrides, the
+``--ocio-context`` variables, the one-line colour set-up, and, for the picture commands (``plot``, ``compare``), the colour
 flags, the colour context and the PNG output check; and the exit statuses of every command.
 
 Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
+:func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,
 :func:`add_graph_args`, :func:`context_vars`,
 :func:`load_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
 :func:`check_picture_output`.
@@ -16,14 +18,18 @@ Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import sys
 
 from ..color.config import ColorContext
 from ..engine.graph import Graph, parse_set
 from ..errors import ImageIOError, Issue, ValidationError
+from ..progress import LOG_LEVELS, Log
 
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
-           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_graph_args", "context_vars",
+           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_log_args", "command_log",
+           "log_streams", "colour_setup", "add_graph_args", "context_vars",
            "load_graph", "add_colour_args",
            "positive", "color_context", "check_picture_output"]
 
@@ -48,6 +54,80 @@ def add_common_args(parser) -> None:
     parser.add_argument("--ocio-context", metavar="KEY=VALUE", action="append", default=[],
                         help="OCIO context variable (repeatable)")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
+def add_log_args(parser) -> None:
+    """``--log-level error|warning|info|debug`` (default info), with ``--quiet`` (``error``) and
+    ``--verbose`` (``debug``) as its short forms; the three exclude each other."""
+    talk = parser.add_mutually_exclusive_group()
+    # default None, not "info": argparse lets an exclusive flag given its default value pass
+    talk.add_argument("--log-level", choices=LOG_LEVELS, default=None,
+                      help="error: errors only; warning: and warnings; info (default): and "
+                           "progress, the summary and the files written; debug: and per-node "
+                           "timings and the colour set-up")
+    talk.add_argument("--quiet", dest="log_level", action="store_const", const="error",
+                      help="print nothing but errors (--log-level error)")
+    talk.add_argument("--verbose", dest="log_level", action="store_const", const="debug",
+                      help="also print per-node timings and the colour set-up (--log-level debug)")
+
+
+def command_log(args) -> Log:
+    """The :class:`~trinodes.progress.Log` of the command's ``--log-level``."""
+    return Log(getattr(args, "log_level", None) or "info")
+
+
+class _DropWarnings:
+    """A text stream that passes on every line but those starting with ``warning:``."""
+
+    def __init__(self, stream):
+        self.stream, self._line = stream, ""
+
+    def write(self, text):
+        self._line += text
+        *lines, self._line = self._line.split("\n")
+        for line in lines:
+            if not line.startswith("warning:"):
+                self.stream.write(line + "\n")
+        return len(text)
+
+    def flush(self):
+        self.stream.flush()
+
+    def isatty(self):
+        return False
+
+
+@contextlib.contextmanager
+def log_streams(level: str):
+    """For a command that prints without a :class:`~trinodes.progress.Log` (``fit``, ``bake``):
+    below ``info`` its stdout is dropped, below ``warning`` also its ``warning:`` lines on
+    stderr. Errors are printed by the command line after this, unfiltered."""
+    log = Log(level or "info")
+    saved = sys.stdout, sys.stderr
+    try:
+        if not log.enabled("info"):
+            sys.stdout = open(os.devnull, "w")
+        if not log.enabled("warning"):
+            sys.stderr = _DropWarnings(saved[1])
+        yield
+    finally:
+        if sys.stdout is not saved[0]:
+            sys.stdout.close()
+        sys.stdout, sys.stderr = saved
+
+
+def colour_setup(color) -> str:
+    """The colour set-up of a render in one line (printed at ``--log-level debug``).
+
+    Examples
+    --------
+    >>> from trinodes.color.config import ColorContext
+    >>> colour_setup(ColorContext.from_sources(context_vars={"SHOT": "sh010"}))[:14]
+    'colour: config'
+    """
+    context = ", ".join(f"{k}={v}" for k, v in sorted(color.context_vars.items())) or "none"
+    return (f"colour: config {color.config_name}; working space {color.working_space}; "
+            f"context {context}")
 
 
 def add_graph_args(parser) -> None:
