@@ -113,6 +113,8 @@ def log_streams(level: str):
     finally:
         if sys.stdout is not saved[0]:
             sys.stdout.close()
+        if isinstance(sys.stderr, _DropWarnings):
+            sys.stderr.write("\n" if sys.stderr._line else "")  # an unfinished last line
         sys.stdout, sys.stderr = saved
 
 

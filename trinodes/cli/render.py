@@ -201,11 +201,18 @@ def render_summary(args, color, outputs, frames=None, warnings=(), timings=None,
         "frames": frames,
         "outputs": list(outputs),
         "up_to_date": int(up_to_date),
-        "timings": timings or {},
+        "timings": _rounded(timings or {}),
         "warnings": list(warnings),
         "exit_status": int(exit_status),
         "error": None,
     }
+
+
+def _rounded(value):
+    """Seconds to the microsecond, in nested dicts."""
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    return round(value, 6) if isinstance(value, float) else value
 
 
 def _print_json(summary: dict) -> None:
