@@ -101,7 +101,7 @@ FIT_DEFAULTS = {
     "vote_samples": 24,     # mixtures beta voted per pixel
     "vote_bin": 0.01,       # log-chromaticity bin of the vote histogram
     "max_materials": 12,
-    "min_share": 0.01,      # a material must explain this share of the remaining pixels
+    "min_share": 0.03,      # a material must explain this share of the remaining pixels
     "sample": 12000,        # pixels used to find materials
     "estimate_pixels": 65536,   # lights are estimated on a strided copy of at most this size
     "edge": 0.05,           # log-chromaticity step between neighbours that counts as an edge
@@ -616,9 +616,10 @@ def _plane_fit(px, sq, a_vec, b_vec):
         return a / (a + b), np.sqrt(np.maximum(sq - (a * ca + b * cb), 0.0) / sq)
 
 
-def _highlight(px, sq, rho, colors, p):
+def _highlight(px, sq, rho, colors, p, wedge_res):
     """Pixels that lie on the dichromatic plane ``span(rho * L_j, L_j)`` of one light with a
-    specular part of at least ``2 residual_tol`` of their colour: specular highlights."""
+    specular part of at least ``2 residual_tol`` of their colour, and fit it at least twice as
+    well as their wedge (residual ``wedge_res``): specular highlights."""
     out = np.zeros(px.shape[0], bool)
     for light in colors:
         diffuse = rho * light
@@ -630,7 +631,8 @@ def _highlight(px, sq, rho, colors, p):
         a = (gss * ca - gas * cs) / det
         spec = (gaa * cs - gas * ca) / det
         res = np.sqrt(np.maximum(sq - (a * ca + spec * cs), 0.0) / sq)
-        out |= (res < p["residual_tol"]) & (a >= 0) & (spec * math.sqrt(gss) > 2 * p["residual_tol"] * np.sqrt(sq))
+        out |= ((res < p["residual_tol"]) & (res < 0.5 * wedge_res) & (a >= 0)
+                & (spec * math.sqrt(gss) > 2 * p["residual_tol"] * np.sqrt(sq)))
     return out
 
 
@@ -649,7 +651,7 @@ def _refine(px, sq, weight, rho, colors, p, rounds=3):
     for _ in range(rounds):
         alpha, res = _plane_fit(px, sq, *_wedges(rho, colors))
         sel = ((res < p["residual_tol"]) & (weight >= 0.5) & (alpha > -0.5) & (alpha < 1.5)
-               & ~_highlight(px, sq, rho, colors, p))
+               & ~_highlight(px, sq, rho, colors, p, res))
         if sel.sum() < 10:
             break
         lo, hi = np.percentile(alpha[sel], [2.0, 98.0])
@@ -684,9 +686,9 @@ def _wedge_one(c0, c1, c2, sq, w):
 
 
 @njit(cache=True, inline="always")
-def _highlight_one(c0, c1, c2, sq, h, tol):
+def _highlight_one(c0, c1, c2, sq, h, tol, wedge_res):
     """Whether one colour lies on a dichromatic plane ``h`` (``D, L, gaa, gss, gas, det``) with a
-    specular part above ``2 tol`` (see :func:`_highlight`)."""
+    specular part above ``2 tol``, fitting it twice as well as its wedge (:func:`_highlight`)."""
     ca = c0 * h[0] + c1 * h[1] + c2 * h[2]
     cs = c0 * h[3] + c1 * h[4] + c2 * h[5]
     gaa, gss, gas, det = h[6], h[7], h[8], h[9]
@@ -695,7 +697,8 @@ def _highlight_one(c0, c1, c2, sq, h, tol):
     a = (gss * ca - gas * cs) / det
     spec = (gaa * cs - gas * ca) / det
     res = math.sqrt(max(sq - (a * ca + spec * cs), 0.0) / sq)
-    return res < tol and a >= 0.0 and spec * math.sqrt(gss) > 2.0 * tol * math.sqrt(sq)
+    return (res < tol and res < 0.5 * wedge_res and a >= 0.0
+            and spec * math.sqrt(gss) > 2.0 * tol * math.sqrt(sq))
 
 
 @njit(parallel=True, cache=True)
@@ -711,7 +714,7 @@ def _fit_kernel(px, bright, wedges, planes, tol, alpha, label, conf, resid):
         fit = best / tol
         confidence = bright[i] * math.exp(-fit * fit) if fit < 2.0 else 0.0
         for m in range(planes.shape[0]):  # a highlight may fit another material's wedge best
-            if confidence >= 0.0 and _highlight_one(c0, c1, c2, sq, planes[m], tol):
+            if confidence >= 0.0 and _highlight_one(c0, c1, c2, sq, planes[m], tol, best):
                 confidence = -1.0  # marks a highlight
         alpha[i], label[i], conf[i], resid[i] = best_a, best_m, confidence, best
 
@@ -751,6 +754,13 @@ def _spread(valid_conf, conf, values, smoothness):
         den = ndimage.gaussian_filter(den, smoothness, mode="nearest", truncate=3.0)
     known = den > 1e-6
     out = np.where(known, num / np.where(known, den, 1.0), 0.0)
+    if not known.all():  # holes (highlights): from their surroundings, a wider Gaussian
+        wide = max(4.0, 4.0 * smoothness)
+        num2 = ndimage.gaussian_filter(values * conf, wide, mode="nearest", truncate=3.0)
+        den2 = ndimage.gaussian_filter(conf, wide, mode="nearest", truncate=3.0)
+        fill = ~known & (den2 > 1e-6)
+        out[fill] = num2[fill] / den2[fill]
+        known |= fill
     if not known.all():
         if not known.any():
             raise ValidationError([Issue("image", "no pixel fits a material under these lights")])
@@ -771,8 +781,12 @@ class _Estimate(NamedTuple):
 
 def _weights_image(pix: _Pixels, colors, materials, smoothness, p) -> _Estimate:
     alpha, label, conf, res = _fit_pixels(pix, colors, materials, p)
+    from scipy import ndimage  # scipy only where the estimate needs it
+
     highlight = _to_image(pix.valid, conf < 0)
     conf_img = _to_image(pix.valid, np.maximum(conf, 0.0))
+    # the rim of a highlight is still a little specular: it does not fill the highlight
+    conf_img[ndimage.binary_dilation(highlight, iterations=2)] = 0.0
     alpha_img = _spread(pix.valid, conf_img, _to_image(pix.valid, alpha.astype(np.float64)),
                         smoothness)
     return _Estimate(alpha_img, _to_image(pix.valid, label, -1), _to_image(pix.valid, res, np.inf),
@@ -891,9 +905,13 @@ def _unit(colors, lw):
 
 
 def _rechord(pix, colors, est, p, lw):
-    """Lights whose log-chromaticity difference is the median chord of the widest materials.
+    """Lights whose log-chromaticity difference follows the materials' own lines.
 
-    As in :func:`_light_ratio`, but over the pixels of each material (their best wedge) that are
+    Each material's log-chromaticities lie on a translate of the lights' curve: its principal
+    line (refitted once without pixels more than 3 robust deviations off it) gives a direction and
+    its 2nd to 98th percentile range an extent. The direction is the pixel-weighted mean of the
+    materials' directions, the extent the median of the wider half of their extents. Pixels used
+    are those of each material (their best wedge) that are
     bright, fit it, and are neither a highlight nor within 3 pixels of one; the lights keep their
     geometric mean.
     """
@@ -909,21 +927,31 @@ def _rechord(pix, colors, est, p, lw):
     positive = (blurred > 0).all(axis=-1)
     chi = _log_chroma(np.where(positive[:, None], blurred, 1.0))
     current = _log_chroma(colors[0]) - _log_chroma(colors[1])
-    d = current / np.linalg.norm(current)
-    chords = []
+    directions, extents, counts = [], [], []
     for m in range(int(label.max()) + 1):
         sel = (label == m) & (conf > 0.5) & (pix.level >= p["ratio_bright"]) & positive
         if sel.sum() < 50:
             continue
         x = chi[sel]
-        along = x @ d
-        lo_t, hi_t = np.percentile(along, [TAIL, 100-TAIL])
-        chords.append(x[along >= hi_t].mean(axis=0) - x[along <= lo_t].mean(axis=0))
-    if not chords:
+        for _ in range(2):  # principal line, then again without the pixels far off it
+            centre = np.median(x, axis=0)
+            _, vectors = np.linalg.eigh(np.cov((x - centre).T))
+            e = vectors[:, -1] if vectors[:, -1] @ current >= 0 else -vectors[:, -1]
+            off = np.abs((x - centre) @ np.array([-e[1], e[0]]))
+            x = x[off <= 3.0 * 1.4826 * np.median(off) + 0.005]
+        lo_t, hi_t = np.percentile(x @ e, [2.0, 98.0])
+        directions.append(e)
+        extents.append(hi_t - lo_t)
+        counts.append(x.shape[0])
+    if not extents:
         return colors
-    chords = np.array(chords)
-    extents = chords @ d
-    delta = np.median(chords[extents >= 0.8 * extents.max()], axis=0)
+    directions, extents = np.array(directions), np.array(extents)
+    angle = 0.5 * np.angle((np.array(counts) * np.exp(2j * np.arctan2(directions[:, 1],
+                                                                        directions[:, 0]))).sum())
+    d = np.array([math.cos(angle), math.sin(angle)])
+    d = d if d @ current >= 0 else -d
+    # materials seen lit by each light alone span the whole curve, the others less
+    delta = d * float(np.median(extents[extents >= np.median(extents)]))
     mean = np.sqrt(colors[0] * colors[1])
     return _unit(np.stack([mean * _from_log_chroma(delta / 2),
                            mean * _from_log_chroma(-delta / 2)]), lw)
@@ -972,7 +1000,7 @@ def _estimate_lights(image, count, lw, smoothness, p):
     return colors, {"white": source, "iterations": iterations, "stride": step}
 
 
-def fit_illuminants(rgb, count=2, given_lights=None, smoothness=2.0,
+def fit_illuminants(rgb, count=2, given_lights=None, smoothness=1.0,
                     luminance_weights=REC709_LUMINANCE, working_space=None,
                     **params) -> IlluminantFit:
     """Estimate the lights of an image and each light's share of every pixel.
