@@ -31,8 +31,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["render_lit_spheres", "LitScene", "rotate_hue", "unit_luminance", "REC709_LUMINANCE",
-           "WARM", "COOL", "MATERIALS"]
+__all__ = [
+    "COOL",
+    "MATERIALS",
+    "REC709_LUMINANCE",
+    "WARM",
+    "LitScene",
+    "render_lit_spheres",
+    "rotate_hue",
+    "unit_luminance",
+]
 
 #: Rec.709 / sRGB relative luminance weights (the renderer's working space).
 REC709_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])

@@ -83,8 +83,17 @@ from numba import njit, prange
 
 from trinodes.errors import Issue, ValidationError
 
-__all__ = ["Lights", "IlluminantFit", "fit_illuminants", "illuminant_map", "balance", "relight",
-           "LIGHTS_VERSION", "REC709_LUMINANCE", "FIT_DEFAULTS"]
+__all__ = [
+    "FIT_DEFAULTS",
+    "LIGHTS_VERSION",
+    "REC709_LUMINANCE",
+    "IlluminantFit",
+    "Lights",
+    "balance",
+    "fit_illuminants",
+    "illuminant_map",
+    "relight",
+]
 
 #: Value of the ``"trinodes_lights"`` key this version reads and writes.
 LIGHTS_VERSION = 1
@@ -234,7 +243,7 @@ class Lights:
                 and bool(np.allclose(self.colors, other.colors, rtol=1e-9, atol=1e-12))
                 and self.working_space == other.working_space)
 
-    def with_colors(self, colors) -> "Lights":
+    def with_colors(self, colors) -> Lights:
         """A copy with some colours replaced: ``colors`` has ``K`` entries, each a colour or None
         (keep that light).
 
@@ -268,7 +277,7 @@ class Lights:
         return d
 
     @classmethod
-    def from_dict(cls, d, luminance_weights=REC709_LUMINANCE, source=None) -> "Lights":
+    def from_dict(cls, d, luminance_weights=REC709_LUMINANCE, source=None) -> Lights:
         """Parse and validate the JSON form, collecting every problem.
 
         Parameters
@@ -743,9 +752,10 @@ def _to_image(valid, values, fill=0.0):
     return out
 
 
-def _spread(valid_conf, conf, values, smoothness):
-    """Normalised convolution of ``values`` by ``conf`` (Gaussian, ``smoothness`` pixels), then
-    every pixel without a confident neighbour takes the value of the nearest confident pixel."""
+def _spread(valid, conf, values, smoothness):
+    """Normalised convolution of ``values`` by ``conf`` (Gaussian, ``smoothness`` pixels); valid
+    pixels left without a confident neighbour (highlights) by one of ``4 smoothness`` (at least 4)
+    pixels; then every other pixel (unlit) takes the value of the nearest one so far."""
     from scipy import ndimage  # scipy only where the estimate needs it
 
     num, den = values * conf, conf
@@ -754,11 +764,11 @@ def _spread(valid_conf, conf, values, smoothness):
         den = ndimage.gaussian_filter(den, smoothness, mode="nearest", truncate=3.0)
     known = den > 1e-6
     out = np.where(known, num / np.where(known, den, 1.0), 0.0)
-    if not known.all():  # holes (highlights): from their surroundings, a wider Gaussian
+    if not known[valid].all():  # holes in lit parts (highlights): a wider Gaussian
         wide = max(4.0, 4.0 * smoothness)
         num2 = ndimage.gaussian_filter(values * conf, wide, mode="nearest", truncate=3.0)
         den2 = ndimage.gaussian_filter(conf, wide, mode="nearest", truncate=3.0)
-        fill = ~known & (den2 > 1e-6)
+        fill = ~known & valid & (den2 > 1e-6)
         out[fill] = num2[fill] / den2[fill]
         known |= fill
     if not known.all():
@@ -819,7 +829,7 @@ def _light_ratio(pix: _Pixels, p):
         second[axis] = slice(1, None)
         inner[tuple(first)] &= ~jump
         inner[tuple(second)] &= ~jump
-    lab, n = ndimage.label(inner)
+    lab, _ = ndimage.label(inner)
     sizes = np.bincount(lab.ravel())
     min_size = max(50, int(0.002 * valid.sum()))
     chords = []
@@ -969,7 +979,7 @@ def _rescale(colors, spans, lw):
 
 
 def _strided(image, most):
-    step = max(1, int(math.ceil(math.sqrt(image.shape[0] * image.shape[1] / most))))
+    step = max(1, math.ceil(math.sqrt(image.shape[0] * image.shape[1] / most)))
     return image[::step, ::step], step
 
 
