@@ -19,56 +19,52 @@ field (``lights[1][2]: component must be > 0``).
 
 Estimation (what :func:`fit_illuminants` does, and why)
 -------------------------------------------------------
-Under lights ``L_1, L_2`` a diffuse pixel of reflectance ``rho`` is
-``c = E_1 rho*L_1 + E_2 rho*L_2``: each material's colours fill the 2-D wedge spanned by
-``rho*L_1`` and ``rho*L_2``, and the pixel's position in that wedge *is* its weight,
-``alpha_1 = E_1 / (E_1 + E_2)``. In log-chromaticity ``chi(c) = (log R/G, log B/G)``,
-``chi(c) = chi(rho) + chi(L(x))``, so every material traces a translated copy of one curve, the
-lights' own curve from ``chi(L_2)`` to ``chi(L_1)``. Three steps use this structure:
+docs/METHOD-lights.md fixes every step and parameter; in short. Under lights ``L_0, L_1`` a
+diffuse pixel of reflectance ``rho`` is ``c = E_0 rho*L_0 + E_1 rho*L_1``: each material's colours
+fill the 2-D wedge spanned by ``rho*L_0`` and ``rho*L_1``, and the pixel's position in that wedge
+*is* its weight, ``alpha_0 = E_0 / (E_0 + E_1)``. In log-chromaticity
+``chi(c) = (log R/G, log B/G)``, ``chi(c) = chi(rho) + chi(L(x))``: every material traces a
+translated copy of one curve, the lights' own.
 
 1. **Weights for given lights** (the setting of Hsu et al. 2008, "Light mixture estimation for
-   spatially varying white balance", who also vote for reflectances along each pixel's
-   possible balanced colours). Every pixel's candidate balanced colours ``c / L(beta)``,
-   ``beta in [0, 1]``, are voted into a histogram of balanced log-chromaticity; all pixels of a
-   material pass through its reflectance, so its peak is where their curves cross (sharp when the
-   material is seen under a range of mixtures). Peaks are taken greedily as materials, each
-   time the one whose wedge explains the most pixels not yet explained (relative residual below
-   ``residual_tol``), which rejects the spurious peaks where two materials' curves cross. Each pixel
-   is then fitted by non-negative least squares to every material's wedge, and the best fit gives
-   its weight and a confidence (brightness times ``exp(-(residual / residual_tol)^2)``: specular
-   highlights leave the wedge and are filled from their neighbours). The weights are smoothed by a
-   normalised convolution with a Gaussian of ``smoothness`` pixels (the light mixture varies
-   slowly, as Hsu et al. assume; their matting-Laplacian solve is far too slow for 1 s at 1 Mpx),
-   and pixels with no confident neighbour (unlit, clipped) take the weights of the nearest
-   confident pixel (``scipy.ndimage.distance_transform_edt``).
-2. **The lights' ratio** ``L_1 / L_2`` (without ``given_lights``). Inside a material the
-   log-chromaticity changes only along the lights' curve, across materials it jumps: the mode of
-   the orientation of small log-chromaticity gradients gives the curve's direction ``d`` (specular
-   and noise gradients spread over all orientations; a local grey-world or grey-edge estimate
-   would instead mistake every saturated material for a light). Pixels are grouped by their
-   coordinate across ``d`` (one group per material, split into connected regions), and the
-   lights are as far apart along ``d`` as the widest robust extent (2nd to 98th percentile) of a
-   region: a region seen lit by each light alone spans the whole curve.
-3. **The lights' common colour** (a diagonal change of every light and every reflectance together
-   gives the same image, so the diffuse structure cannot fix it). Specular highlights of
-   dielectrics have the light's colour (the dichromatic model): in the image balanced with the
-   current lights, each material's highlight pixels leave its balanced colour along a straight line
-   of rg-chromaticity towards the remaining error of the lights; the least-squares intersection of
-   those lines (reweighted against outliers) is that error, divided out of both lights. Without
-   such lines (no highlights, or all parallel) the grey-world mean of the balanced image is used
-   instead, and ``meta["fit"]["white"]`` says ``"grey_world"``. Steps 1 and 3 alternate (at most
-   ``iterations`` times, until the lights move less than 0.01°).
+   spatially varying white balance", who also vote for reflectances along each pixel's possible
+   balanced colours). Each pixel votes for its candidate balanced colours ``c / L(beta)``,
+   ``beta in [0, 1]``, in a histogram of balanced log-chromaticity; all pixels of a material pass
+   through its reflectance, so it is a peak. Peaks become materials greedily, each time the one
+   whose wedge explains the most pixels not yet explained (which rejects the spurious peaks where
+   two materials' curves cross), and each is moved along the curve until its pixels' mixtures are
+   centred on [0, 1]. Each pixel is fitted by non-negative least squares to every wedge; the best
+   fit gives its weight and a confidence. Specular highlights (pixels on a material's dichromatic
+   plane ``span(rho*L_j, L_j)`` rather than on its wedge) get none. The weights are smoothed by a
+   confidence-weighted Gaussian of ``smoothness`` pixels (the mixture varies slowly, as Hsu et al.
+   assume; their matting-Laplacian solve is far too slow for 1 s at 1 Mpx), highlights are filled
+   by a wider one, and unlit pixels take the weights of the nearest estimated pixel
+   (``scipy.ndimage.distance_transform_edt``).
+2. **The lights' ratio** ``L_0 / L_1`` (without ``given_lights``): each material's
+   log-chromaticities lie on a translate of the lights' curve, so its principal line gives the
+   curve's direction and its extent the curve's length (a material seen lit by each light alone
+   spans all of it). First from regions of the image connected without a chromaticity jump, then
+   from the materials of step 1 without their highlights. A local grey-world or grey-edge estimate
+   would instead take every saturated material for a light.
+3. **The lights' common colour**: a diagonal change of every light and every reflectance together
+   gives the same image, so the diffuse structure cannot fix it. Highlights of dielectrics have
+   the light's colour (the dichromatic model): balanced, each lies on a line of rg-chromaticity
+   from its material's balanced colour towards the colour the lights still lack; the
+   least-squares meeting point of those lines (reweighted against outliers) is divided out of both
+   lights. Without such lines the grey-world mean of the balanced image is used instead, and
+   ``meta["fit"]["white"]`` says ``"grey_world"``. Steps 1 to 3 alternate at most ``iterations``
+   times on a strided copy of at most ``estimate_pixels`` pixels; step 1 then runs on the image.
 
 The lights are sorted warmest first (largest ``log(R / B)``) when estimated, kept in order when
-given. ``count`` may be 1 (one light, weights all 1) or 2; with three or more lights a pixel's
-colour no longer determines its mixture (three light directions span every colour), so
-``count > 2`` needs ``given_lights`` with equal colours or is refused.
+given. ``count`` may be 1 (one light: step 3 alone, weights all 1) or 2; with three or more lights
+of different colours a pixel's colour no longer determines its mixture (three light directions
+span every colour), so they are refused.
 
-Stated limits: weights come from colour, so a material seen under one mixture only cannot tell
-its reflectance from the mixture (its weight then follows its neighbours' only through the
-smoothing); specular highlights mix the lights in their own ratios and keep a small error after
-balancing; two lights of the same colour have no observable weights (given such lights, the
-weights are split equally, which balances exactly as one light would).
+Stated limits: weights come from colour, so a material seen under one mixture only cannot tell its
+reflectance from the mixture (its mixtures are centred on 0.5); specular highlights mix the lights
+in their own ratios and keep a small error after balancing; two lights of the same colour have no
+observable weights (given such lights, the weights are split equally, which balances exactly as
+one light would); without highlights the lights' common colour is grey world's guess.
 """
 
 from __future__ import annotations
@@ -610,8 +606,7 @@ def _find_materials(pix: _Pixels, colors, p):
     if not chosen:
         raise ValidationError([Issue("image", "no material is seen under a mixture of these "
                                               "lights (every pixel leaves every wedge)")])
-    refined = [_refine(px, sq, weight, rho[m], colors, p) for m in chosen]
-    return np.array([r for r, _ in refined]), np.array([span for _, span in refined])
+    return np.array([_refine(px, sq, weight, rho[m], colors, p) for m in chosen])
 
 
 def _plane_fit(px, sq, a_vec, b_vec):
@@ -646,17 +641,15 @@ def _highlight(px, sq, rho, colors, p, wedge_res):
 
 
 def _refine(px, sq, weight, rho, colors, p, rounds=3):
-    """Move a reflectance along the lights' curve until its pixels' mixtures are centred; also
-    return the width of their range (NaN when unknown).
+    """Move a reflectance along the lights' curve until its pixels' mixtures are centred.
 
     With the reflectance shifted along the curve, every pixel's unconstrained mixture shifts by
     about the same ``s``; the shift is taken so that the 2nd and 98th percentiles of the
     material's mixtures are symmetric about 0.5 (so a material seen lit by each light alone spans
     exactly [0, 1]: the peak of the votes, found continuously).
     """
-    span = math.nan
     if colors.shape[0] == 1 or _same_colour(colors):
-        return rho, span
+        return rho
     for _ in range(rounds):
         alpha, res = _plane_fit(px, sq, *_wedges(rho, colors))
         sel = ((res < p["residual_tol"]) & (weight >= 0.5) & (alpha > -0.5) & (alpha < 1.5)
@@ -664,12 +657,12 @@ def _refine(px, sq, weight, rho, colors, p, rounds=3):
         if sel.sum() < 10:
             break
         lo, hi = np.percentile(alpha[sel], [2.0, 98.0])
-        shift, span = 0.5 * (lo + hi - 1.0), float(hi - lo)
+        shift = 0.5 * (lo + hi - 1.0)
         rho = rho * (_mixtures_at(colors, 0.5 + shift) / _mixtures_at(colors, 0.5))
         rho /= np.linalg.norm(rho)
         if abs(shift) < 1e-4:
             break
-    return rho, span
+    return rho
 
 
 def _mixtures_at(colors, beta):
@@ -843,8 +836,8 @@ def _light_ratio(pix: _Pixels, p):
     if not chords:
         raise ValidationError([Issue("image", "no material region is large enough to estimate "
                                               "two lights (give given_lights)")])
-    # regions seen lit by each light alone span the whole curve: the widest ones (the extent is
-    # refined later from the materials' mixtures)
+    # regions seen lit by each light alone span the whole curve: the longer ones (refined later
+    # from the materials, without highlights)
     chords = np.array(chords)
     extents = np.linalg.norm(chords, axis=-1)
     delta = np.median(chords[extents >= 0.5 * extents.max()], axis=0)
@@ -967,17 +960,6 @@ def _rechord(pix, colors, est, p, lw):
                            mean * _from_log_chroma(-delta / 2)]), lw)
 
 
-def _rescale(colors, spans, lw):
-    """Lights moved along their own mixture line so that the widest materials' mixtures span
-    exactly [0, 1] (each material seen lit by each light alone does)."""
-    spans = spans[np.isfinite(spans)]
-    if spans.size == 0:
-        return colors
-    span = float(np.median(spans[spans >= 0.8 * spans.max()]))
-    new = np.stack([_mixtures_at(colors, 0.5 + 0.5 * span), _mixtures_at(colors, 0.5 - 0.5 * span)])
-    return _unit(new, lw) if np.all(new > 0) else colors
-
-
 def _strided(image, most):
     step = max(1, math.ceil(math.sqrt(image.shape[0] * image.shape[1] / most)))
     return image[::step, ::step], step
@@ -993,7 +975,7 @@ def _estimate_lights(image, count, lw, smoothness, p):
         colors = np.ones((1, 3)) / lw.sum()
     source, iterations = "grey_world", 0
     for iterations in range(1, p["iterations"] + 1):
-        materials, _ = _find_materials(pix, colors, p)
+        materials = _find_materials(pix, colors, p)
         est = _weights_image(pix, colors, materials, smoothness / step, p)
         new = colors
         if count == 2:
@@ -1085,7 +1067,7 @@ def fit_illuminants(rgb, count=2, given_lights=None, smoothness=1.0,
                                                      f"most 2")])
     else:
         pix = _pixels(image, lw, p)
-        materials, _ = _find_materials(pix, colors, p)
+        materials = _find_materials(pix, colors, p)
         alpha = _weights_image(pix, colors, materials, smoothness, p).alpha
         alpha = np.clip(alpha, 0.0, 1.0).astype(np.float32)
         weights = np.stack([alpha, 1.0 - alpha], axis=-1)
