@@ -103,15 +103,16 @@ FIT_DEFAULTS = {
     "bright": 0.05,         # full confidence from this times the 99th-percentile luminance
     "ratio_bright": 0.1,    # the lights' ratio uses pixels above this times that luminance
     "residual_tol": 0.02,   # relative residual of a wedge fit that still explains a pixel
-    "vote_samples": 24,     # mixtures beta voted per pixel
+    "vote_samples": 16,     # mixtures beta voted per pixel
     "vote_bin": 0.01,       # log-chromaticity bin of the vote histogram
     "max_materials": 12,
+    "candidates": 24,       # highest vote peaks tried as materials
     "min_share": 0.03,      # a material must explain this share of the remaining pixels
-    "sample": 12000,        # pixels used to find materials
+    "sample": 8000,         # pixels used to find materials
     "estimate_pixels": 65536,   # lights are estimated on a strided copy of at most this size
     "edge": 0.05,           # log-chromaticity step between neighbours that counts as an edge
     "chord_blur": 1.5,      # pixels: Gaussian blur of the colours whose chords are measured
-    "iterations": 3,
+    "iterations": 2,
 }
 
 _JSON_KEYS = ("trinodes_lights", "lights")
@@ -529,7 +530,8 @@ def _pixels(image, luminance_weights, p) -> _Pixels:
     if not ok.any():
         raise ValidationError([Issue("image", "no pixel has light in every channel: nothing "
                                               "to estimate lights from")])
-    y99 = float(np.percentile(y[ok], 99.0))
+    y_ok = y[ok]
+    y99 = float(np.percentile(y_ok[:: max(1, y_ok.size // 262144)], 99.0))
     valid = ok & (y > p["dark"] * y99)
     px = image[valid]
     level = y[valid] / y99
@@ -569,7 +571,7 @@ def _vote_peaks(chi, weight, colors, p):
     hist = ndimage.gaussian_filter(hist, 1.0)
     peak = (hist == ndimage.maximum_filter(hist, size=5)) & (hist > 0.01 * hist.max())
     i, j = np.nonzero(peak)
-    order = np.argsort(-hist[i, j])[: 4 * p["max_materials"]]
+    order = np.argsort(-hist[i, j])[: p["candidates"]]
     cx, cy = 0.5 * (ex[:-1] + ex[1:]), 0.5 * (ey[:-1] + ey[1:])
     return np.stack([cx[i[order]], cy[j[order]]], axis=-1)
 
@@ -671,59 +673,65 @@ def _mixtures_at(colors, beta):
 
 @njit(cache=True, inline="always")
 def _wedge_one(c0, c1, c2, sq, w):
-    """The relative residual and ``alpha`` of one colour on one wedge (see :func:`_wedge_fit`);
-    ``w`` holds ``A, B, gaa, gbb, gab, det``."""
+    """Squared residual (not relative) and ``alpha`` of one colour on one wedge (as
+    :func:`_wedge_fit`); ``w`` holds ``A, B, gaa, gbb, gab, 1/det, 1/gaa, 1/gbb, degenerate``."""
     ca = c0 * w[0] + c1 * w[1] + c2 * w[2]
     cb = c0 * w[3] + c1 * w[4] + c2 * w[5]
-    gaa, gbb, gab, det = w[6], w[7], w[8], w[9]
-    if det <= 1e-12 * gaa * gbb:
-        return math.sqrt(max(sq - max(ca, 0.0) * ca / gaa, 0.0) / sq), 0.5
-    a = (gbb * ca - gab * cb) / det
-    b = (gaa * cb - gab * ca) / det
+    if w[12] != 0.0:
+        return sq - max(ca, 0.0) * ca * w[10], 0.5
+    a = (w[7] * ca - w[8] * cb) * w[9]
+    b = (w[6] * cb - w[8] * ca) * w[9]
     if a < 0.0:
-        return math.sqrt(max(sq - max(cb, 0.0) * cb / gbb, 0.0) / sq), 0.0
+        return sq - max(cb, 0.0) * cb * w[11], 0.0
     if b < 0.0:
-        return math.sqrt(max(sq - max(ca, 0.0) * ca / gaa, 0.0) / sq), 1.0
-    return math.sqrt(max(sq - (a * ca + b * cb), 0.0) / sq), a / (a + b)
+        return sq - max(ca, 0.0) * ca * w[10], 1.0
+    return sq - (a * ca + b * cb), a / (a + b)
 
 
 @njit(cache=True, inline="always")
-def _highlight_one(c0, c1, c2, sq, h, tol, wedge_res):
-    """Whether one colour lies on a dichromatic plane ``h`` (``D, L, gaa, gss, gas, det``) with a
-    specular part above ``2 tol``, fitting it twice as well as its wedge (:func:`_highlight`)."""
+def _highlight_one(c0, c1, c2, sq, h, tol2, wedge_r2):
+    """Whether one colour lies on a dichromatic plane ``h`` (packed as for :func:`_wedge_one`,
+    ``D, L``) with a specular part above ``2 tol``, fitting it twice as well as its wedge (whose
+    squared residual is ``wedge_r2``; see :func:`_highlight`)."""
+    if h[12] != 0.0:
+        return False
     ca = c0 * h[0] + c1 * h[1] + c2 * h[2]
     cs = c0 * h[3] + c1 * h[4] + c2 * h[5]
-    gaa, gss, gas, det = h[6], h[7], h[8], h[9]
-    if det <= 1e-12 * gaa * gss:
-        return False
-    a = (gss * ca - gas * cs) / det
-    spec = (gaa * cs - gas * ca) / det
-    res = math.sqrt(max(sq - (a * ca + spec * cs), 0.0) / sq)
-    return (res < tol and res < 0.5 * wedge_res and a >= 0.0
-            and spec * math.sqrt(gss) > 2.0 * tol * math.sqrt(sq))
+    a = (h[7] * ca - h[8] * cs) * h[9]
+    spec = (h[6] * cs - h[8] * ca) * h[9]
+    r2 = sq - (a * ca + spec * cs)
+    return (r2 < tol2 * sq and r2 < 0.25 * wedge_r2 and a >= 0.0 and spec > 0.0
+            and spec * spec * h[7] > 4.0 * tol2 * sq)
 
 
 @njit(parallel=True, cache=True)
 def _fit_kernel(px, bright, wedges, planes, tol, alpha, label, conf, resid):
+    tol2 = tol * tol
     for i in prange(px.shape[0]):
         c0, c1, c2 = np.float64(px[i, 0]), np.float64(px[i, 1]), np.float64(px[i, 2])
         sq = c0 * c0 + c1 * c1 + c2 * c2
         best, best_a, best_m = np.inf, 0.0, 0
         for m in range(wedges.shape[0]):
-            res, a = _wedge_one(c0, c1, c2, sq, wedges[m])
-            if res < best:
-                best, best_a, best_m = res, a, m
-        fit = best / tol
+            r2, a = _wedge_one(c0, c1, c2, sq, wedges[m])
+            if r2 < best:
+                best, best_a, best_m = r2, a, m
+        best = max(best, 0.0)
+        rel = math.sqrt(best / sq)
+        fit = rel / tol
         confidence = bright[i] * math.exp(-fit * fit) if fit < 2.0 else 0.0
         for m in range(planes.shape[0]):  # a highlight may fit another material's wedge best
-            if confidence >= 0.0 and _highlight_one(c0, c1, c2, sq, planes[m], tol, best):
+            if _highlight_one(c0, c1, c2, sq, planes[m], tol2, best):
                 confidence = -1.0  # marks a highlight
-        alpha[i], label[i], conf[i], resid[i] = best_a, best_m, confidence, best
+                break
+        alpha[i], label[i], conf[i], resid[i] = best_a, best_m, confidence, rel
 
 
 def _gram(a, b):
-    gaa, gbb, gab = a @ a, b @ b, a @ b
-    return np.concatenate([a, b, [gaa, gbb, gab, gaa * gbb - gab * gab]])
+    gaa, gbb, gab = float(a @ a), float(b @ b), float(a @ b)
+    det = gaa * gbb - gab * gab
+    degenerate = det <= 1e-12 * gaa * gbb
+    return np.concatenate([a, b, [gaa, gbb, gab, 0.0 if degenerate else 1.0 / det, 1.0 / gaa,
+                                  1.0 / gbb, float(degenerate)]])
 
 
 def _fit_pixels(pix: _Pixels, colors, materials, p):
@@ -747,8 +755,9 @@ def _to_image(valid, values, fill=0.0):
 
 def _spread(valid, conf, values, smoothness):
     """Normalised convolution of ``values`` by ``conf`` (Gaussian, ``smoothness`` pixels); valid
-    pixels left without a confident neighbour (highlights) by one of ``4 smoothness`` (at least 4)
-    pixels; then every other pixel (unlit) takes the value of the nearest one so far."""
+    pixels left without a confident neighbour (highlights) by a box of half-width
+    ``ceil(max(4, 4 smoothness))`` pixels; then every other pixel (unlit) takes the value of the
+    nearest one so far."""
     from scipy import ndimage  # scipy only where the estimate needs it
 
     num, den = values * conf, conf
@@ -757,10 +766,10 @@ def _spread(valid, conf, values, smoothness):
         den = ndimage.gaussian_filter(den, smoothness, mode="nearest", truncate=3.0)
     known = den > 1e-6
     out = np.where(known, num / np.where(known, den, 1.0), 0.0)
-    if not known[valid].all():  # holes in lit parts (highlights): a wider Gaussian
-        wide = max(4.0, 4.0 * smoothness)
-        num2 = ndimage.gaussian_filter(values * conf, wide, mode="nearest", truncate=3.0)
-        den2 = ndimage.gaussian_filter(conf, wide, mode="nearest", truncate=3.0)
+    if not known[valid].all():  # holes in lit parts (highlights): a wider, box filter
+        wide = 2 * math.ceil(max(4.0, 4.0 * smoothness)) + 1
+        num2 = ndimage.uniform_filter(values * conf, wide, mode="nearest")
+        den2 = ndimage.uniform_filter(conf, wide, mode="nearest")
         fill = ~known & valid & (den2 > 1e-6)
         out[fill] = num2[fill] / den2[fill]
         known |= fill
