@@ -32,8 +32,10 @@ from trinodes.method.lights import (
 from trinodes.method.recolor import recolor
 
 NOISE = 0.001
-#: (name, lights, seed): a warm and a cool light about 25° apart, and a pair about 12° apart
-PAIRS = [("25deg", (WARM, COOL), 1), ("12deg", ((1.0, 0.85, 0.7), (0.85, 0.9, 1.0)), 2)]
+#: (name, lights, seed, sphere size): a warm and a cool light about 25° apart, a pair about 12°
+#: apart, and the first pair on spheres half the size
+PAIRS = [("25deg", (WARM, COOL), 1, 84), ("12deg", ((1.0, 0.85, 0.7), (0.85, 0.9, 1.0)), 2, 84),
+         ("25deg-small", (WARM, COOL), 3, 42)]
 
 
 def angle_deg(a, b):
@@ -50,8 +52,8 @@ def lit_mask(scene, share=0.01):
 
 @pytest.fixture(scope="module", params=PAIRS, ids=[p[0] for p in PAIRS])
 def pair(request):
-    name, lights, seed = request.param
-    scene = render_lit_spheres(lights=lights, noise=NOISE, seed=seed)
+    name, lights, seed, size = request.param
+    scene = render_lit_spheres(lights=lights, noise=NOISE, seed=seed, size=size)
     return name, seed, scene, fit_illuminants(scene.image)
 
 

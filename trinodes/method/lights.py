@@ -110,9 +110,9 @@ FIT_DEFAULTS = {
     "min_share": 0.03,      # a material must explain this share of the remaining pixels
     "sample": 8000,         # pixels used to find materials
     "estimate_pixels": 65536,   # lights are estimated on a strided copy of at most this size
-    "edge": 0.05,           # log-chromaticity step between neighbours that counts as an edge
+    "edge": 0.1,            # log-chromaticity step between neighbours that counts as an edge
     "chord_blur": 1.5,      # pixels: Gaussian blur of the colours whose chords are measured
-    "iterations": 2,
+    "iterations": 4,
 }
 
 _JSON_KEYS = ("trinodes_lights", "lights")
