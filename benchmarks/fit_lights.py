@@ -32,11 +32,14 @@ LIMIT_S = 1.0
 
 
 def best_of(fn, repeat):
-    best = np.inf
+    """Best wall time of ``repeat`` calls, and the CPU time (all threads) of that call: on a
+    shared machine the CPU time bounds what the call takes on two free cores."""
+    best = (np.inf, np.inf)
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        best = min(best, (wall, cpu))
     return best
 
 
@@ -70,15 +73,17 @@ def main(argv=None):
         ("relight", lambda: relight(image, fit.lights, fit.weights)),
     ]
     times = {name: best_of(fn, args.repeat) for name, fn in rows}
-    ref = times["fit_structure k=6 (reference)"]
+    ref = times["fit_structure k=6 (reference)"][0]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"{image.shape[1]}x{image.shape[0]} ({mpx:.2f} Mpx), best of {args.repeat}, "
-          f"{os.cpu_count()} cores")
+          f"{os.cpu_count()} cores, load average {load:.1f}")
     for name, _ in rows:
-        t = times[name]
+        t, cpu = times[name]
         verdict = ""
         if name.startswith("fit_illuminants"):
             verdict = f"  limit {LIMIT_S:.1f} s  {'PASS' if t <= LIMIT_S else 'FAIL'}"
-        print(f"  {name:36s} {t:7.3f} s  {t / ref:5.2f}x fit_structure{verdict}")
+        print(f"  {name:36s} {t:7.3f} s (cpu {cpu:6.3f} s)  {t / ref:5.2f}x fit_structure"
+              f"{verdict}")
 
     cos = (fit.lights.colors * scene.lights).sum(-1) / (
         np.linalg.norm(fit.lights.colors, axis=-1) * np.linalg.norm(scene.lights, axis=-1))

@@ -519,24 +519,40 @@ class _Pixels(NamedTuple):
     image: np.ndarray    # (H, W, 3) float32
     valid: np.ndarray    # (H, W) bool: finite, every channel > 0, not dark
     px: np.ndarray       # (n, 3) float32, the valid pixels in row order
-    sq: np.ndarray       # (n,) |c|^2
     bright: np.ndarray   # (n,) in (0, 1]: min(1, Y / (bright * Y99))
     level: np.ndarray    # (n,) Y / Y99
 
 
+@njit(parallel=True, cache=True)
+def _luminance_kernel(px, w0, w1, w2, y):
+    """Luminance of every pixel, NaN where a channel is not finite or not > 0."""
+    for i in prange(px.shape[0]):
+        r, g, b = px[i, 0], px[i, 1], px[i, 2]
+        if r > 0.0 and g > 0.0 and b > 0.0 and r < np.inf and g < np.inf and b < np.inf:
+            y[i] = w0 * r + w1 * g + w2 * b
+        else:
+            y[i] = np.nan
+
+
 def _pixels(image, luminance_weights, p) -> _Pixels:
-    y = image @ luminance_weights.astype(np.float32)
-    ok = np.isfinite(image).all(axis=-1) & (image > 0).all(axis=-1)
-    if not ok.any():
+    flat = image.reshape(-1, 3)
+    y = np.empty(flat.shape[0], np.float32)
+    _luminance_kernel(flat, *(float(w) for w in luminance_weights), y)
+    sample = y[:: max(1, y.size // 262144)]
+    sample = sample[np.isfinite(sample)]
+    if sample.size == 0:
+        sample = y[np.isfinite(y)]
+    if sample.size == 0:
         raise ValidationError([Issue("image", "no pixel has light in every channel: nothing "
                                               "to estimate lights from")])
-    y_ok = y[ok]
-    y99 = float(np.percentile(y_ok[:: max(1, y_ok.size // 262144)], 99.0))
-    valid = ok & (y > p["dark"] * y99)
-    px = image[valid]
-    level = y[valid] / y99
+    y99 = float(np.percentile(sample, 99.0))
+    with np.errstate(invalid="ignore"):
+        valid_flat = y > p["dark"] * y99  # False where NaN
+    valid = valid_flat.reshape(image.shape[:2])
+    px = flat[valid_flat]
+    level = y[valid_flat] / y99
     bright = np.minimum(1.0, level / p["bright"])
-    return _Pixels(image, valid, px, (px.astype(np.float64) ** 2).sum(-1), bright, level)
+    return _Pixels(image, valid, px, bright, level)
 
 
 # --------------------------------------------------------------------------------------------
@@ -590,7 +606,8 @@ def _find_materials(pix: _Pixels, colors, p):
     """
     n = pix.px.shape[0]
     take = np.linspace(0, n - 1, min(n, p["sample"])).astype(np.int64)
-    px, sq, weight = pix.px[take].astype(np.float64), pix.sq[take], pix.bright[take]
+    px, weight = pix.px[take].astype(np.float64), pix.bright[take]
+    sq = (px ** 2).sum(-1)
     peaks = _vote_peaks(_log_chroma(px), weight, colors, p)
     rho = _from_log_chroma(peaks)
     rho /= np.linalg.norm(rho, axis=-1, keepdims=True)
