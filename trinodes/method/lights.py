@@ -105,20 +105,19 @@ FIT_DEFAULTS = {
     "residual_tol": 0.02,   # relative residual of a wedge fit that still explains a pixel
     "vote_samples": 16,     # mixtures beta voted per pixel
     "vote_bin": 0.01,       # log-chromaticity bin of the vote histogram
-    "max_materials": 12,
+    "max_materials": 12,    # most materials taken from the votes
     "candidates": 24,       # highest vote peaks tried as materials
-    "min_share": 0.03,      # a material must explain this share of the remaining pixels
+    "min_share": 0.03,      # a material must explain this share of all the pixel weight
     "sample": 8000,         # pixels used to find materials
     "estimate_pixels": 65536,   # lights are estimated on a strided copy of at most this size
     "edge": 0.1,            # log-chromaticity step between neighbours that counts as an edge
     "chord_blur": 1.5,      # pixels: Gaussian blur of the colours whose chords are measured
-    "iterations": 4,
+    "iterations": 4,        # most rounds of weights, ratio and common colour
 }
 
 _JSON_KEYS = ("trinodes_lights", "lights")
 _OPTIONAL_KEYS = ("working_space", "meta")
 _SAME_COLOUR_RAD = math.radians(0.01)
-TAIL=2.0
 
 
 # --------------------------------------------------------------------------------------------
