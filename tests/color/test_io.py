@@ -147,12 +147,9 @@ def test_bit_depth_round_trip(tmp_path, ctx, ext, bit_depth, atol):
     raw, spec = _read_raw(path)
     assert spec.format == tio._BIT_DEPTHS[bit_depth]
     written = ctx.working_space if bit_depth in ("half", "float") else SRGB
-    if ext == ".dpx" and written != SRGB:
-        # DPX records only a transfer curve: OIIO reads any linear DPX as linear Rec.709.
-        assert read_image(path, ctx, to_working=False).colorspace == "Linear Rec.709 (sRGB)"
-        back = read_image(path, ctx, colorspace=written, to_working=False)
-    else:
-        back = read_image(path, ctx, to_working=False)
+    # DPX records only a transfer curve (OIIO reads any linear DPX as linear Rec.709): the
+    # trinodes:ColorSpace tag in its user data says which linear space it is.
+    back = read_image(path, ctx, to_working=False)
     assert back.colorspace == written
     expected = ctx.convert(img.rgb, "ACEScg", back.colorspace)
     assert np.abs(back.rgb - expected).max() <= atol
@@ -481,12 +478,24 @@ def test_unknown_tag_warns_and_falls_back(tmp_path, rec709):
 
 
 def test_tags_that_disagree_warn(tmp_path, ctx):
+    # trinodes:ColorSpace wins over oiio:ColorSpace, and one warning says so
     img = Image(np.full((2, 2, 3), 0.18, np.float32), "ACEScg")
     write_image(img, tmp_path / "log.png", ctx, colorspace="ACEScct")  # PNG can't record ACEScct
-    with pytest.warns(UserWarning, match="trinodes:ColorSpace 'ACEScct' disagree"):
-        assert read_image(tmp_path / "log.png", ctx, to_working=False).colorspace == SRGB
-    back = read_image(tmp_path / "log.png", ctx, colorspace="ACEScct")
+    messages = []
+    back = read_image(tmp_path / "log.png", ctx, warn=messages.append)
+    assert messages == [f"{tmp_path / 'log.png'}: trinodes:ColorSpace 'ACEScct' and "
+                        "oiio:ColorSpace 'srgb_rec709_scene' disagree; using trinodes:ColorSpace "
+                        "'ACEScct'"]
     np.testing.assert_allclose(back.rgb, img.rgb, rtol=0.03)  # an 8-bit ACEScct code is ~5%
+    with pytest.warns(tio.ImageWarning, match="disagree; using trinodes:ColorSpace 'ACEScct'"):
+        assert read_image(tmp_path / "log.png", ctx, to_working=False).colorspace == "ACEScct"
+    # a file trinodes wrote: its oiio:ColorSpace is only what the format could hold
+    write_image(img, tmp_path / "ours.png", ctx, colorspace="ACEScct",
+                metadata={"Software": "trinodes 0.1.0"})
+    messages = []
+    assert read_image(tmp_path / "ours.png", ctx, to_working=False,
+                      warn=messages.append).colorspace == "ACEScct"
+    assert messages == []
 
 
 @pytest.mark.parametrize("config", ["pinned", "rec709"])

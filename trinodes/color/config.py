@@ -6,7 +6,7 @@ Loads the OpenColorIO config a render uses and wraps it in a :class:`ColorContex
 object through which trinodes names colour spaces, builds processors and converts pixels.
 
 Public API: :data:`PINNED_CONFIG`, :data:`CPU_OPTIMIZATION`, :func:`resolve_config`,
-:func:`shipped_configs`, :class:`ColorContext` (``from_sources``, ``resolve_space``,
+:func:`shipped_configs`, :func:`config_variables`, :class:`ColorContext` (``from_sources``, ``resolve_space``,
 ``has_space``, ``same_space``, ``is_linear``, ``is_data``, ``map_interop_name``, ``processor``,
 ``display_processor``, ``default_display_view``, ``apply``, ``convert``).
 
@@ -42,7 +42,7 @@ from ..errors import ColorError
 from .apply import apply_processor
 
 __all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "shipped_configs",
-           "ColorContext"]
+           "config_variables", "ColorContext"]
 
 PINNED_CONFIG = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
 """The config used when no other is given: versioned, never the floating ``ocio://default``."""
@@ -192,6 +192,18 @@ def _info(config) -> dict:
 def _env_key(config) -> tuple:
     """The values (``None`` when unset) of the environment variables the config reads."""
     return tuple((n, os.environ.get(n)) for n in _info(config)["names"])
+
+
+def config_variables(config) -> dict:
+    """``{name: value}`` of the environment variables ``config`` reads that are set.
+
+    Examples
+    --------
+    >>> config, _ = resolve_config(env={})
+    >>> isinstance(config_variables(config), dict)
+    True
+    """
+    return {n: v for n, v in _env_key(config) if v is not None}
 
 
 def _load_config(value: str, source: str):

@@ -4,7 +4,7 @@ Image and mask values
 
 The values that flow on image and mask edges of a graph.
 
-Public API: :class:`Image`, :class:`Mask`.
+Public API: :class:`Image`, :class:`Mask`, :class:`Origin`.
 
 Conventions
 -----------
@@ -13,6 +13,9 @@ Conventions
   an *extra* channel (AOVs, depth) that colour nodes pass through untouched.
 - Colour on edges is *premultiplied* (associated) by alpha, as in EXR and Nuke.
 - ``colorspace`` is the resolved name of the OCIO colour space the colour channels are in.
+- ``origin`` says which file (and part of it) an image was read from, in which colour space,
+  with which pixel type per channel: what ``write`` needs to keep the file's channel types and
+  its other parts. Nodes that make new pixels from an image keep it (``with_rgb``).
 """
 
 from __future__ import annotations
@@ -21,7 +24,39 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-__all__ = ["Image", "Mask"]
+__all__ = ["Image", "Mask", "Origin"]
+
+
+@dataclass(frozen=True)
+class Origin:
+    """The file an image was read from.
+
+    Attributes
+    ----------
+    path
+        Absolute path of the file.
+    part, parts
+        Index of the part (subimage) read, and how many parts the file has.
+    colorspace
+        Colour space of the file's colour channels.
+    formats
+        ``{channel: pixel type}`` (``"half"``, ``"float"``, ``"uint8"``...) of the file's
+        channels, by the image's channel names.
+    part_name
+        Name of the part (``oiio:subimagename``), or ``""``.
+
+    Examples
+    --------
+    >>> Origin("/plates/a.exr", 0, 2, "ACEScg", {"R": "half"}).formats["R"]
+    'half'
+    """
+
+    path: str
+    part: int = 0
+    parts: int = 1
+    colorspace: str | None = None
+    formats: dict = field(default_factory=dict)
+    part_name: str = ""
 
 
 @dataclass(eq=False)
@@ -40,6 +75,8 @@ class Image:
         Free-form metadata (OIIO attributes) carried to the output file.
     data_window, display_window
         ``(x, y, width, height)`` of the pixels and of the display frame (EXR windows).
+    origin
+        The :class:`Origin` of an image read from a file, else ``None``.
 
     Examples
     --------
@@ -54,6 +91,7 @@ class Image:
     metadata: dict = field(default_factory=dict)
     data_window: tuple | None = None
     display_window: tuple | None = None
+    origin: Origin | None = None
 
     def __post_init__(self):
         px = np.asarray(self.pixels)

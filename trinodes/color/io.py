@@ -65,9 +65,12 @@ from functools import lru_cache
 import numpy as np
 import OpenImageIO as oiio
 
+from trinodes.color import tags
 from trinodes.color.atomic import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
-from trinodes.color.image import Image
+from trinodes.color.image import Image, Mask, Origin
+from trinodes.color.integrity import truncation
+from trinodes.color.nonfinite import POLICIES, fix_nonfinite, keep_nonfinite, nonfinite_pixels
 from trinodes.errors import ColorError, ImageIOError
 
 __all__ = [
@@ -81,10 +84,49 @@ __all__ = [
     "open_strips",
     "probe_image",
     "check_output",
+    "is_data_channel",
+    "ImageWarning",
+    "OTHER_PARTS",
 ]
 
 _BIT_DEPTHS = {"uint8": oiio.UINT8, "uint16": oiio.UINT16, "half": oiio.HALF, "float": oiio.FLOAT}
 _FLOAT_TYPES = (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
+# Pixel types an EXR channel may keep as read (data channels: uint32 ids too).
+_EXR_CHANNEL_TYPES = {"half": oiio.HALF, "float": oiio.FLOAT, "uint": oiio.UINT32,
+                      "uint32": oiio.UINT32}
+
+#: ``write``'s ``other_parts``: copy the other parts of the multi-part EXR an image came from, or not.
+OTHER_PARTS = ("keep", "drop")
+
+
+class ImageWarning(UserWarning):
+    """A file's tags or pixels need attention (tags that disagree, non-finite pixels); nodes
+    report these as render warnings, direct callers get a Python warning of this class."""
+
+
+def _python_warning(message: str) -> None:
+    warnings.warn(message, ImageWarning, stacklevel=4)
+
+
+_DATA_PREFIXES = ("id", "crypto")
+
+
+def is_data_channel(name: str, data_channels=()) -> bool:
+    """Whether channel ``name`` holds data that is never converted or rounded: depth (``Z``,
+    ``depth.Z``), ids (``id*``), cryptomattes (``crypto*``, any case), or a channel (or layer)
+    listed in ``data_channels``.
+
+    Examples
+    --------
+    >>> [is_data_channel(n) for n in ("Z", "depth.Z", "CryptoObject00.R", "id", "N.x")]
+    [True, True, True, True, False]
+    >>> is_data_channel("N.x", ["N"])
+    True
+    """
+    layer, _, last = name.rpartition(".")
+    listed = set(data_channels or ())
+    return (last == "Z" or name.lower().startswith(_DATA_PREFIXES) or name in listed
+            or (bool(layer) and layer in listed))
 
 
 @dataclass(frozen=True)
@@ -137,6 +179,10 @@ _DROPPED_PREFIXES = ("oiio:", "tiff:", "png:", "jpeg:", "dpx:", "openexr:", "ICC
                      "trinodes:ColorSpace")
 _DROPPED_KEYS = frozenset({"compression", "planarconfig", "colorInteropID", "chromaticities",
                            "Exif:ColorSpace"})
+# Attributes that describe the colour encoding of the pixels: dropped when a write changes it.
+_ENCODING_PREFIXES = ("ICCProfile", "photoshop:", "Exif:ColorSpace", "Exif:Gamma",
+                      "Exif:WhitePoint", "Exif:PrimaryChromaticities", "Exif:YCbCrCoefficients",
+                      "Exif:TransferFunction", "Exif:InteroperabilityIndex")
 _MAX_TUPLE = 16  # longest number tuple kept as metadata (a 4x4 matrix)
 
 
@@ -162,6 +208,11 @@ def _oiio_error(obj=None) -> str:
     text = (obj.geterror() if obj is not None else "") or oiio.geterror()
     lines = [line for line in str(text).splitlines() if line.strip()]
     return lines[0] if lines else "unknown OpenImageIO error"
+
+
+def _has_error(obj) -> bool:
+    flag = obj.has_error  # a property in OpenImageIO 3, a method before
+    return bool(flag() if callable(flag) else flag)
 
 
 # -- reading ----------------------------------------------------------------------------------
@@ -191,6 +242,12 @@ def _layout(spec) -> _Layout:
     return _Layout(tuple(source), channels, 3 if has_alpha else None)
 
 
+def _channel_types(spec) -> list:
+    """The pixel type name of each channel of the file (``half``, ``float``, ``uint8``...)."""
+    formats = list(spec.channelformats) or [spec.format] * spec.nchannels
+    return [str(t) for t in formats]
+
+
 def _simple_value(value) -> bool:
     if isinstance(value, (str, int, float)):
         return True
@@ -203,8 +260,12 @@ def _kept_attribute(name: str) -> bool:
 
 
 def _metadata(spec) -> dict:
-    return {p.name: p.value for p in spec.extra_attribs
-            if _kept_attribute(p.name) and _simple_value(p.value)}
+    ours = tags.unpack(spec)
+    kept = {p.name: p.value for p in spec.extra_attribs
+            if _kept_attribute(p.name) and _simple_value(p.value)
+            and not (ours and tags.is_carrier(p.name))}
+    kept.update({k: v for k, v in ours.items() if _kept_attribute(k) and _simple_value(v)})
+    return kept
 
 
 def _from_oiio_tag(path, spec, ctx):
@@ -212,8 +273,8 @@ def _from_oiio_tag(path, spec, ctx):
 
 
 def _from_trinodes_tag(path, spec, ctx):
-    name = spec.get_string_attribute("trinodes:ColorSpace", "")
-    return ctx.resolve_space(name) if ctx.has_space(name) else None
+    name = tags.unpack(spec).get("trinodes:ColorSpace", "")
+    return ctx.resolve_space(name) if isinstance(name, str) and ctx.has_space(name) else None
 
 
 def _from_file_rules(path, spec, ctx):
@@ -235,27 +296,38 @@ def _from_format(path, spec, ctx):
 
 
 # The "auto" colour space rules, tried in order; the last always answers.
-_AUTO_RULES = (_from_oiio_tag, _from_trinodes_tag, _from_file_rules, _from_format)
+_AUTO_RULES = (_from_trinodes_tag, _from_oiio_tag, _from_file_rules, _from_format)
 
 
-def _warn_about_tags(path, spec, ctx, space):
+def _written_by_trinodes(spec) -> bool:
+    return spec.get_string_attribute("Software", "").startswith("trinodes")
+
+
+def _tag_warning(path, spec, ctx, space) -> str | None:
+    """The one warning about a file's colour-space tags, or ``None`` when they agree."""
     tag = spec.get_string_attribute("oiio:ColorSpace", "")
-    tagged, ours = _from_oiio_tag(path, spec, ctx), _from_trinodes_tag(path, spec, ctx)
-    if tag and tagged is None and ours is None:
-        message = f"colour space tag {tag!r} is not in config {ctx.config_name}; using {space!r}"
-    elif tagged and ours and tagged != ours:
-        message = (f"oiio:ColorSpace {tag!r} and trinodes:ColorSpace {ours!r} disagree "
-                   f"(the format cannot record {ours!r}?); using {tagged!r}")
-    else:
-        return
-    warnings.warn(f"{path}: {message}", UserWarning, stacklevel=2)
+    ours = tags.unpack(spec).get("trinodes:ColorSpace", "")
+    tagged, trinodes = _from_oiio_tag(path, spec, ctx), _from_trinodes_tag(path, spec, ctx)
+    if ours and trinodes is None:
+        using = f"oiio:ColorSpace {tagged!r}" if tagged else repr(space)
+        return f"trinodes:ColorSpace {ours!r} is not in config {ctx.config_name}; using {using}"
+    if tag and tagged is None and trinodes is None:
+        return f"colour space tag {tag!r} is not in config {ctx.config_name}; using {space!r}"
+    # a file trinodes wrote records its space in trinodes:ColorSpace; its oiio:ColorSpace is
+    # only what the format could hold
+    if tagged and trinodes and tagged != trinodes and not _written_by_trinodes(spec):
+        return (f"trinodes:ColorSpace {trinodes!r} and oiio:ColorSpace {tag!r} disagree; "
+                f"using trinodes:ColorSpace {trinodes!r}")
+    return None
 
 
-def _source_space(path, spec, ctx, colorspace) -> str:
+def _source_space(path, spec, ctx, colorspace, warn) -> str:
     if colorspace != "auto":
         return ctx.resolve_space(colorspace, field="colorspace")
     space = next(space for rule in _AUTO_RULES if (space := rule(path, spec, ctx)))
-    _warn_about_tags(path, spec, ctx, space)
+    message = _tag_warning(path, spec, ctx, space)
+    if message:
+        warn(f"{path}: {message}")
     return space
 
 
@@ -275,22 +347,41 @@ def _pinned_context() -> ColorContext:
 
 
 class _Decoder:
-    """Turns raw float32 file pixels into Image pixels: layout, association, colour."""
+    """Turns raw float32 file pixels into Image pixels: layout, association, colour, and the
+    ``nonfinite`` choice on the colour and alpha channels (data channels stay as stored)."""
 
-    def __init__(self, path, spec, ctx, colorspace, to_working, data):
-        self.ctx = ctx
+    def __init__(self, path, spec, ctx, colorspace, to_working, data, nonfinite, warn):
+        self.ctx, self.path = ctx, path
         self.layout = _layout(spec)
         self.unassociated = (self.layout.alpha is not None
                              and spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 1)
+        if nonfinite not in POLICIES:
+            raise ImageIOError(f"{path}: nonfinite: expected one of {', '.join(POLICIES)}, "
+                               f"got {nonfinite!r}")
+        self.nonfinite = nonfinite
+        self.nonfinite_count = 0
+        self.colour = 3 if self.layout.alpha is None else 4
         if data:
             self.src = self.dst = _data_space(ctx)
         else:
-            self.src = _source_space(path, spec, ctx, colorspace)
+            self.src = _source_space(path, spec, ctx, colorspace, warn)
             keep = not to_working or ctx.is_data(self.src)
             self.dst = self.src if keep else ctx.working_space
 
     def decode(self, raw) -> np.ndarray:
         px = np.ascontiguousarray(raw[..., list(self.layout.source)], dtype=np.float32)
+        colour = px[..., :self.colour]
+        bad = nonfinite_pixels(colour)
+        count = int(bad.sum())
+        if count:
+            self.nonfinite_count += count
+            if self.nonfinite == "error":
+                raise ImageIOError(f"{self.path}: {count} non-finite (NaN or infinite) pixels "
+                                   "(nonfinite: error)")
+            if self.nonfinite == "black":
+                px[..., :self.colour] = fix_nonfinite(colour)
+                bad[...] = False
+        stored = px[bad] if bad.any() else None
         a = None if self.layout.alpha is None else px[..., self.layout.alpha]
         if self.unassociated:
             rgb = px[..., :3] if self.src == self.dst else self.ctx.convert(px[..., :3],
@@ -298,7 +389,17 @@ class _Decoder:
             px[..., :3] = rgb * a[..., None]
         elif self.src != self.dst:
             px[..., :3] = _convert_premultiplied(self.ctx, px[..., :3], a, self.src, self.dst)
+        if stored is not None:  # non-finite pixels are kept as stored, never half-converted
+            px[bad] = stored
         return px
+
+    def nonfinite_warning(self) -> str | None:
+        if not self.nonfinite_count:
+            return None
+        fixed = "; set to 0 (nonfinite: black)" if self.nonfinite == "black" else \
+            "; kept as they are"
+        return (f"{self.path}: {self.nonfinite_count} non-finite (NaN or infinite) "
+                f"pixel{'s' if self.nonfinite_count != 1 else ''}{fixed}")
 
 
 def _part_names(inp) -> list:
@@ -306,6 +407,7 @@ def _part_names(inp) -> list:
     while inp.seek_subimage(index, 0):
         names.append(inp.spec().get_string_attribute("oiio:subimagename", ""))
         index += 1
+    inp.geterror()  # clear the error of seeking past the last part
     inp.seek_subimage(0, 0)
     return names
 
@@ -334,6 +436,9 @@ def _open_input(path, part):
     if inp is None:
         raise ImageIOError(f"{path}: cannot read image: {_oiio_error()}")
     try:
+        if _has_error(inp):
+            raise ImageIOError(f"{path}: cannot read image: {_oiio_error(inp)}")
+        parts = len(_part_names(inp))
         subimage = _seek_part(inp, path, part)
         spec = inp.spec()
         if spec.deep or spec.depth > 1:
@@ -341,16 +446,20 @@ def _open_input(path, part):
     except BaseException:
         inp.close()
         raise
-    return inp, subimage, spec
+    return inp, subimage, spec, parts
 
 
 def probe_image(path, part=None) -> tuple:
     """Open an image file's header (no pixels): ``(width, height, channels)``.
 
+    Cheap checks of the rest of the file find a truncated JPEG, PNG, EXR or DPX file
+    (:func:`trinodes.color.integrity.truncation`).
+
     Raises
     ------
     ImageIOError
-        Missing or unreadable file (not an image, a corrupt header), unknown part, deep image.
+        Missing or unreadable file (not an image, a corrupt header, a truncated file), unknown
+        part, deep image.
 
     Examples
     --------
@@ -359,8 +468,12 @@ def probe_image(path, part=None) -> tuple:
     ...
     trinodes.errors.ImageIOError: ...nope.exr: no such image file
     """
-    inp, _, spec = _open_input(os.fspath(path), part)
+    path = os.fspath(path)
+    inp, _, spec, _ = _open_input(path, part)
     inp.close()
+    problem = truncation(path)
+    if problem:
+        raise ImageIOError(f"{path}: {problem}")
     return spec.width, spec.height, spec.nchannels
 
 
@@ -376,7 +489,7 @@ class StripReader:
         The image file.
     ctx
         The colour context; may be ``None`` only with ``data=True`` (pinned config's data space).
-    colorspace, part, to_working
+    colorspace, part, to_working, nonfinite, warn
         As in :func:`read_image`.
     rows
         Rows per strip when iterating.
@@ -386,8 +499,9 @@ class StripReader:
     Attributes
     ----------
     path, width, height, channels, colorspace, source_colorspace, data_window, display_window,
-    metadata, rows
-        ``colorspace`` is the space of the strips, ``source_colorspace`` that of the file.
+    metadata, rows, origin
+        ``colorspace`` is the space of the strips, ``source_colorspace`` that of the file;
+        ``origin`` (an :class:`~trinodes.color.image.Origin`) goes with every strip.
 
     Examples
     --------
@@ -402,15 +516,16 @@ class StripReader:
     """
 
     def __init__(self, path, ctx=None, colorspace="auto", rows=64, part=None, to_working=True,
-                 data=False):
+                 data=False, nonfinite="keep", warn=None):
         if ctx is None and not data:
             raise ValueError("a ColorContext is needed unless data=True")
         self.path = os.fspath(path)
         self.rows = max(1, int(rows))
-        self._input, self._subimage, self._spec = _open_input(self.path, part)
+        self._warn = warn or _python_warning
+        self._input, self._subimage, self._spec, parts = _open_input(self.path, part)
         try:
             self._decoder = _Decoder(self.path, self._spec, ctx or _pinned_context(), colorspace,
-                                     to_working, data)
+                                     to_working, data, nonfinite, self._warn)
         except BaseException:
             self.close()
             raise
@@ -421,6 +536,17 @@ class StripReader:
         self.data_window = (spec.x, spec.y, spec.width, spec.height)
         self.display_window = (spec.full_x, spec.full_y, spec.full_width, spec.full_height)
         self.metadata = _metadata(spec)
+        types = _channel_types(spec)
+        self.origin = Origin(os.path.abspath(self.path), self._subimage, parts,
+                             self.source_colorspace,
+                             {name: types[i] for name, i in zip(self.channels,
+                                                                self._decoder.layout.source)},
+                             spec.get_string_attribute("oiio:subimagename", ""))
+
+    @property
+    def nonfinite_count(self) -> int:
+        """Non-finite pixels (a NaN or infinite colour or alpha value) read so far."""
+        return self._decoder.nonfinite_count
 
     def __enter__(self):
         return self
@@ -429,19 +555,30 @@ class StripReader:
         self.close()
 
     def close(self):
-        """Close the file (idempotent)."""
-        if self._input is not None:
+        """Close the file (idempotent); warns once about the non-finite pixels read."""
+        if getattr(self, "_input", None) is not None:
             self._input.close()
             self._input = None
+            message = self._decoder.nonfinite_warning() if hasattr(self, "_decoder") else None
+            if message:
+                self._warn(message)
 
     def _image(self, raw, y, rows) -> Image:
         x = self.data_window[0]
         return Image(self._decoder.decode(raw), self.colorspace, self.channels,
-                     dict(self.metadata), (x, y, self.width, rows), self.display_window)
+                     dict(self.metadata), (x, y, self.width, rows), self.display_window,
+                     self.origin)
 
     def _check_open(self):
         if self._input is None:
             raise ImageIOError(f"{self.path}: reader is closed")
+
+    def _checked(self, raw):
+        """Pixels OIIO returned, unless it failed or reported a decode error (a truncated
+        JPEG decodes with grey rows and only an error state to tell)."""
+        if raw is None or _has_error(self._input):
+            raise ImageIOError(f"{self.path}: cannot read pixels: {_oiio_error(self._input)}")
+        return raw
 
     def read(self, row=0, rows=None) -> Image:
         """Rows ``row .. row + rows`` (from the top of the data window) as an Image strip."""
@@ -450,18 +587,15 @@ class StripReader:
         if row < 0 or rows <= 0:
             raise ImageIOError(f"{self.path}: rows {row}..{row + (rows or 0)} outside the image")
         y = self.data_window[1] + row
-        raw = self._input.read_scanlines(self._subimage, 0, y, y + rows, 0, 0,
-                                         self._spec.nchannels, oiio.FLOAT)
-        if raw is None:
-            raise ImageIOError(f"{self.path}: cannot read pixels: {_oiio_error(self._input)}")
+        raw = self._checked(self._input.read_scanlines(self._subimage, 0, y, y + rows, 0, 0,
+                                                       self._spec.nchannels, oiio.FLOAT))
         return self._image(raw.reshape(rows, self.width, -1), y, rows)
 
     def read_all(self) -> Image:
         """The whole image (``read_image``, which also reads tiled files efficiently)."""
         self._check_open()
-        raw = self._input.read_image(self._subimage, 0, 0, self._spec.nchannels, oiio.FLOAT)
-        if raw is None:
-            raise ImageIOError(f"{self.path}: cannot read pixels: {_oiio_error(self._input)}")
+        raw = self._checked(self._input.read_image(self._subimage, 0, 0, self._spec.nchannels,
+                                                   oiio.FLOAT))
         raw = np.asarray(raw).reshape(self.height, self.width, -1)
         return self._image(raw, self.data_window[1], self.height)
 
@@ -486,7 +620,8 @@ def open_strips(path, ctx=None, rows=64, **options) -> StripReader:
     return StripReader(path, ctx, rows=rows, **options)
 
 
-def read_image(path, ctx, colorspace="auto", part=None, to_working=True) -> Image:
+def read_image(path, ctx, colorspace="auto", part=None, to_working=True, nonfinite="keep",
+               warn=None) -> Image:
     """Read an image file as an :class:`Image` (float32, premultiplied, working space).
 
     Parameters
@@ -501,11 +636,19 @@ def read_image(path, ctx, colorspace="auto", part=None, to_working=True) -> Imag
         Subimage of a multi-part file, by index or name (default: the first).
     to_working
         Convert colour to ``ctx.working_space``; otherwise keep the file's space.
+    nonfinite
+        Pixels with a NaN or infinite colour or alpha value: ``keep`` (as stored, never
+        converted), ``black`` (those values set to 0, as ``oiiotool --fixnan black``) or
+        ``error``. Either way their number is reported once through ``warn``.
+    warn
+        Called with each warning's text (tags that disagree, non-finite pixels); default: a
+        Python :class:`ImageWarning`.
 
     Raises
     ------
     ImageIOError
-        Missing, unreadable or corrupt file, unknown part (message names the path).
+        Missing, unreadable, truncated or corrupt file (any decode error OpenImageIO reports),
+        unknown part, non-finite pixels with ``nonfinite="error"`` (message names the path).
     ColorError
         Unknown colour space.
 
@@ -519,7 +662,8 @@ def read_image(path, ctx, colorspace="auto", part=None, to_working=True) -> Imag
     >>> img.size, img.channels, img.colorspace
     ((6, 4), ('R', 'G', 'B', 'A'), 'ACEScg')
     """
-    with StripReader(path, ctx, colorspace, part=part, to_working=to_working) as reader:
+    with StripReader(path, ctx, colorspace, part=part, to_working=to_working,
+                     nonfinite=nonfinite, warn=warn) as reader:
         return reader.read_all()
 
 
@@ -637,6 +781,9 @@ class _Encoder:
 
     def __init__(self, ctx, fmt, channels, dst):
         self.ctx, self.dst = ctx, dst
+        if len(channels) < 3:  # a mask: one data channel, as it is
+            self.select, self.channels, self.alpha, self.mode = [0], tuple(channels), None, "data"
+            return
         alpha = channels.index("A") if "A" in channels else None
         keep_alpha = alpha is not None and fmt.alpha is not None
         extras = [i for i in range(3, len(channels)) if i != alpha] if fmt.extra_channels else []
@@ -647,12 +794,17 @@ class _Encoder:
 
     def encode(self, pixels, src) -> np.ndarray:
         px = np.ascontiguousarray(pixels[..., self.select], dtype=np.float32)
+        if self.mode == "data":
+            return px
+        # non-finite pixels are written as they are, never half-converted
         if self.mode == "unassociated":
             a = px[..., self.alpha]
-            px[..., :3] = self.ctx.convert(_unpremultiply(px[..., :3], a), src, self.dst)
+            px[..., :3] = keep_nonfinite(px[..., :3], lambda rgb: self.ctx.convert(
+                _unpremultiply(rgb, a), src, self.dst))
         elif self.src_differs(src):
             a = None if self.alpha is None else px[..., self.alpha]
-            px[..., :3] = _convert_premultiplied(self.ctx, px[..., :3], a, src, self.dst)
+            px[..., :3] = keep_nonfinite(px[..., :3], lambda rgb: _convert_premultiplied(
+                self.ctx, rgb, a, src, self.dst))
         return px
 
     def src_differs(self, src) -> bool:
@@ -662,6 +814,64 @@ class _Encoder:
 def _write_block(out, y0, y1, pixels) -> bool:
     """Write rows ``y0 .. y1`` (file coordinates); a seam for tests."""
     return out.write_scanlines(y0, y1, 0, pixels)
+
+
+def _channel_bit_depths(path, fmt, channels, bit_depth, aov_bit_depth, data_channels,
+                        origin) -> list:
+    """The pixel type of each written channel (see :func:`write_image`)."""
+    kept = dict(origin.formats) if origin is not None else {}
+    per_channel = fmt.name == "OpenEXR"
+
+    def own(name, allowed):
+        t = kept.get(name)
+        return t if t in allowed else None
+
+    colour_default = own("R", fmt.bit_depths) or fmt.bit_depths[0]
+    depths = []
+    for name in channels:
+        if name in ("R", "G", "B", "A") or len(channels) < 3:
+            if len(channels) < 3 and not bit_depth and per_channel:
+                depths.append(own(name, _EXR_CHANNEL_TYPES) or "float")  # a mask is data
+                continue
+            depth = bit_depth or (own(name, fmt.bit_depths) if per_channel else None) \
+                or colour_default
+        elif not per_channel:
+            depth = bit_depth or colour_default
+        elif is_data_channel(name, data_channels):
+            depth = own(name, _EXR_CHANNEL_TYPES) or "float"
+        else:
+            depth = aov_bit_depth or own(name, fmt.bit_depths) or bit_depth or colour_default
+        depths.append(depth)
+    return depths
+
+
+def _type(depth):
+    return _BIT_DEPTHS.get(depth) or _EXR_CHANNEL_TYPES[depth]
+
+
+def _other_parts(path, origin, other_parts, fmt):
+    """``(index, spec)`` of the other parts of the multi-part EXR ``origin`` came from, to copy."""
+    if other_parts == "drop" or origin is None or origin.parts < 2 or fmt.name != "OpenEXR":
+        return []
+    inp = oiio.ImageInput.open(origin.path)
+    if inp is None:
+        raise ImageIOError(f"{path}: cannot read the other parts of {origin.path}: "
+                           f"{_oiio_error()}")
+    try:
+        specs = []
+        for index in range(origin.parts):
+            if index == origin.part:
+                continue
+            if not inp.seek_subimage(index, 0):
+                raise ImageIOError(f"{path}: {origin.path} has changed: no part {index}")
+            spec = inp.spec()
+            if spec.deep:
+                raise ImageIOError(f"{path}: part {index} of {origin.path} is deep and cannot "
+                                   "be copied; set other_parts to drop")
+            specs.append((index, oiio.ImageSpec(spec)))
+        return specs
+    finally:
+        inp.close()
 
 
 class StripWriter:
@@ -680,13 +890,16 @@ class StripWriter:
     width, height
         Size of the data window in pixels.
     channels
-        Channel names of the strips (the Image channels).
-    colorspace, bit_depth, compression, metadata
+        Channel names of the strips (the Image channels; one name for a mask).
+    colorspace, bit_depth, compression, metadata, aov_bit_depth, data_channels, other_parts
         As in :func:`write_image`; ``metadata`` is written as given (plus the colour tags).
     data_window, display_window
         ``(x, y, w, h)``; the data window defaults to ``(0, 0, width, height)``.
     source_colorspace
         Colour space of the strips, used to pick the default ``colorspace`` (default: working).
+    origin
+        The :class:`~trinodes.color.image.Origin` of the strips: channel types to keep, the
+        other parts to copy.
 
     Examples
     --------
@@ -702,42 +915,76 @@ class StripWriter:
 
     def __init__(self, path, ctx, width, height, channels=("R", "G", "B"), colorspace=None,
                  bit_depth=None, compression=None, metadata=None, data_window=None,
-                 display_window=None, source_colorspace=None):
+                 display_window=None, source_colorspace=None, aov_bit_depth=None,
+                 data_channels=(), origin=None, other_parts="keep"):
         self.path = os.fspath(path)
         self.format = _file_format(self.path)
-        self.bit_depth = _bit_depth(self.path, self.format, bit_depth)
+        if bit_depth is not None:
+            _bit_depth(self.path, self.format, bit_depth)
+        if aov_bit_depth is not None:
+            _bit_depth(self.path, self.format, aov_bit_depth)
+        if other_parts not in OTHER_PARTS:
+            raise ImageIOError(f"{self.path}: other_parts: expected one of "
+                               f"{', '.join(OTHER_PARTS)}, got {other_parts!r}")
         _check_compression(self.path, self.format, compression)
-        source = source_colorspace or ctx.working_space
-        self.colorspace = (ctx.resolve_space(colorspace, field="colorspace") if colorspace
-                           else _default_space(ctx, self.bit_depth, source))
-        self.width, self.height = int(width), int(height)
         self.in_channels = tuple(channels)
-        self._encoder = _Encoder(ctx, self.format, self.in_channels, self.colorspace)
+        mask = len(self.in_channels) < 3
+        source = source_colorspace or (_data_space(ctx) if mask else ctx.working_space)
+        self._encoder = _Encoder(ctx, self.format, self.in_channels, None)
+        self.bit_depths = _channel_bit_depths(self.path, self.format, self._encoder.channels,
+                                              bit_depth, aov_bit_depth, data_channels, origin)
+        self.bit_depth = self.bit_depths[0]
+        if mask:
+            self.colorspace = _data_space(ctx)
+        else:
+            self.colorspace = (ctx.resolve_space(colorspace, field="colorspace") if colorspace
+                               else _default_space(ctx, self.bit_depth, source))
+        self._encoder.dst = self.colorspace
+        self.width, self.height = int(width), int(height)
+        self._origin = origin
+        self._others = _other_parts(self.path, origin, other_parts, self.format)
         data_window = tuple(data_window or (0, 0, self.width, self.height))
         spec = self._spec(data_window, tuple(display_window or data_window), compression,
-                          metadata or {})
+                          self._kept_metadata(ctx, metadata or {}))
         self._origin_y = data_window[1]
         self._row = 0
         self._temp = self._temp_path()
         self._out = None
         self._open(spec)
 
+    def _kept_metadata(self, ctx, metadata) -> dict:
+        """``metadata`` less what describes the source's colour encoding, once that changes."""
+        source = self._origin.colorspace if self._origin is not None else None
+        if source is None or ctx.same_space(source, self.colorspace):
+            return dict(metadata)
+        return {k: v for k, v in metadata.items() if not str(k).startswith(_ENCODING_PREFIXES)}
+
     def _spec(self, data_window, display_window, compression, metadata):
         channels = self._encoder.channels
-        spec = oiio.ImageSpec(self.width, self.height, len(channels),
-                              _BIT_DEPTHS[self.bit_depth])
+        types = [_type(d) for d in self.bit_depths]
+        widest = oiio.FLOAT if oiio.FLOAT in types else types[0]
+        spec = oiio.ImageSpec(self.width, self.height, len(channels), widest)
+        if len(set(self.bit_depths)) > 1:
+            spec.channelformats = tuple(oiio.TypeDesc(t) for t in types)
         spec.channelnames = channels
         spec.alpha_channel = -1 if self._encoder.alpha is None else self._encoder.alpha
+        if "Z" in channels:
+            spec.z_channel = channels.index("Z")
         spec.x, spec.y = data_window[0], data_window[1]
         spec.full_x, spec.full_y, spec.full_width, spec.full_height = display_window
-        for key, value in metadata.items():
+        attributes = dict(metadata)
+        attributes["trinodes:ColorSpace"] = self.colorspace
+        if self._others and self._origin.part_name and "oiio:subimagename" not in attributes:
+            attributes["oiio:subimagename"] = self._origin.part_name
+        self._attributes = attributes
+        ext = os.path.splitext(self.path)[1]
+        for key, value in tags.carry(ext, attributes).items():
             _set_attribute(spec, str(key), value, self.path)
         if compression:
             spec.attribute("compression", str(compression))
         if self._encoder.mode == "unassociated":
             spec.attribute("oiio:UnassociatedAlpha", 1)
         spec.attribute("oiio:ColorSpace", self.colorspace)
-        spec.attribute("trinodes:ColorSpace", self.colorspace)
         return spec
 
     def _temp_path(self) -> str:
@@ -758,11 +1005,50 @@ class StripWriter:
             if out is None:
                 raise ImageIOError(f"{self.path}: cannot write image: {_oiio_error()}")
             self._out = out
-            if not out.open(self._temp, spec):
-                raise ImageIOError(f"{self.path}: cannot write image: {_oiio_error(out)}")
+            if not self._others:
+                if not out.open(self._temp, spec):
+                    raise ImageIOError(f"{self.path}: cannot write image: {_oiio_error(out)}")
+                return
+            ours = self._origin.part
+            specs = [s for _, s in self._others]
+            specs.insert(sum(1 for i, _ in self._others if i < ours), spec)
+            if not out.supports("multiimage") or not out.open(self._temp, tuple(specs)):
+                raise ImageIOError(f"{self.path}: cannot write a multi-part file: "
+                                   f"{_oiio_error(out)}")
+            self._spec_ours = spec
+            self._copied = 0
+            self._copy_parts(lambda index: index < ours, first=True)
+            if self._copied:
+                self._append(spec)
         except BaseException:
             self.abort()
             raise
+
+    def _append(self, spec):
+        if not self._out.open(self._temp, spec, "AppendSubimage"):
+            raise ImageIOError(f"{self.path}: cannot write a part: {_oiio_error(self._out)}")
+
+    def _copy_parts(self, which, first=False):
+        """Copy the other parts chosen by ``which(index)`` from the origin file, bit for bit."""
+        inp = oiio.ImageInput.open(self._origin.path)
+        if inp is None:
+            raise ImageIOError(f"{self.path}: cannot read {self._origin.path}: {_oiio_error()}")
+        try:
+            for index, spec in self._others:
+                if not which(index):
+                    continue
+                if not (first and self._copied == 0):
+                    self._append(spec)
+                pixels = inp.read_image(index, 0, 0, spec.nchannels, oiio.UNKNOWN)
+                if pixels is None or _has_error(inp):
+                    raise ImageIOError(f"{self.path}: cannot read part {index} of "
+                                       f"{self._origin.path}: {_oiio_error(inp)}")
+                if not self._out.write_image(pixels):
+                    raise ImageIOError(f"{self.path}: cannot write part {index}: "
+                                       f"{_oiio_error(self._out)}")
+                self._copied += 1
+        finally:
+            inp.close()
 
     def __enter__(self):
         return self
@@ -777,13 +1063,15 @@ class StripWriter:
     def rows_written(self) -> int:
         return self._row
 
-    def write(self, strip: Image):
-        """Write the next strip (an :class:`Image` with this writer's width and channels)."""
+    def write(self, strip):
+        """Write the next strip (an :class:`Image` with this writer's width and channels, or a
+        :class:`~trinodes.color.image.Mask` for a one-channel writer)."""
         if self._out is None:
             raise ImageIOError(f"{self.path}: writer is closed")
         try:
-            rows = self._check_strip(strip)
-            block = self._encoder.encode(strip.pixels, strip.colorspace)
+            pixels, space, channels = _strip_values(strip, self.colorspace)
+            rows = self._check_strip(pixels, channels or self.in_channels)
+            block = self._encoder.encode(pixels, space)
             y0 = self._origin_y + self._row
             if not _write_block(self._out, y0, y0 + rows, block):
                 raise ImageIOError(f"{self.path}: cannot write pixels: {_oiio_error(self._out)}")
@@ -792,10 +1080,10 @@ class StripWriter:
             self.abort()
             raise
 
-    def _check_strip(self, strip) -> int:
-        width, rows = strip.size
-        if tuple(strip.channels) != self.in_channels or width != self.width:
-            raise ImageIOError(f"{self.path}: strip of {width} px, channels {strip.channels} "
+    def _check_strip(self, pixels, channels) -> int:
+        rows, width = pixels.shape[:2]
+        if tuple(channels) != self.in_channels or width != self.width:
+            raise ImageIOError(f"{self.path}: strip of {width} px, channels {channels} "
                                f"does not match {self.width} px, channels {self.in_channels}")
         if self._row + rows > self.height:
             raise ImageIOError(f"{self.path}: strip goes past row {self.height}")
@@ -809,9 +1097,13 @@ class StripWriter:
             self.abort()
             raise ImageIOError(f"{self.path}: only {self._row} of {self.height} rows written")
         try:
+            if self._others:
+                self._copy_parts(lambda index: index > self._origin.part)
             out, self._out = self._out, None
             if not out.close():
                 raise ImageIOError(f"{self.path}: cannot finish image: {_oiio_error(out)}")
+            if self.format.name == "DPX":
+                tags.add_dpx_user_data(self._temp, self._attributes)
             os.replace(self._temp, self.path)
         except OSError as exc:
             self.abort()
@@ -832,14 +1124,24 @@ class StripWriter:
             os.remove(self._temp)
 
 
-def write_image(image: Image, path, ctx, colorspace=None, bit_depth=None, compression=None,
-                metadata=None):
-    """Write an :class:`Image` to a file, atomically.
+def _strip_values(strip, data_space):
+    """``(pixels (H, W, C), colour space, channel names)`` of an Image or a Mask strip."""
+    if isinstance(strip, Image):
+        return strip.pixels, strip.colorspace, strip.channels
+    values = np.asarray(strip.values, np.float32)[..., None]
+    return values, data_space, None
+
+
+def write_image(image, path, ctx, colorspace=None, bit_depth=None, compression=None,
+                metadata=None, aov_bit_depth=None, data_channels=(), other_parts="keep",
+                channel_name="Y"):
+    """Write an :class:`Image` (or a :class:`~trinodes.color.image.Mask`) to a file, atomically.
 
     Parameters
     ----------
     image
-        The image (premultiplied colour in ``image.colorspace``).
+        The image (premultiplied colour in ``image.colorspace``), or a mask: a one-channel
+        file (channel ``channel_name``) of data, never colour converted.
     path
         Target file: ``.exr``, ``.tif``/``.tiff``, ``.png``, ``.jpg``/``.jpeg``, ``.dpx``.
     ctx
@@ -848,11 +1150,23 @@ def write_image(image: Image, path, ctx, colorspace=None, bit_depth=None, compre
         Colour space to write; default: the working space for half/float, sRGB for integer
         depths, the image's own space for data images.
     bit_depth
-        ``uint8``, ``uint16``, ``half`` or ``float``; default per format (:data:`FORMATS`).
+        ``uint8``, ``uint16``, ``half`` or ``float`` for the colour and alpha channels; default
+        (``None``): each channel keeps the pixel type it was read with where the format stores
+        it (EXR: per channel), else the format's default (:data:`FORMATS`).
     compression
         EXR (``zip``, ``piz``, ``dwaa:45``...) or TIFF (``zip``, ``lzw``...) compression.
     metadata
         Extra attributes (``{"trinodes:graph": json_text}``), over ``image.metadata``.
+    aov_bit_depth
+        Pixel type of the extra channels of an EXR (default: each keeps its own, else
+        ``bit_depth``). Data channels (:func:`is_data_channel`: ``Z``, ``id*``, ``crypto*``,
+        ``data_channels``) keep their type whatever is asked (float when unknown): their
+        values are never converted nor rounded.
+    other_parts
+        ``keep``: an image read from one part of a multi-part EXR, written as EXR, gets the
+        file's other parts copied bit for bit (names and attributes too); ``drop``.
+    channel_name
+        The channel of a mask file.
 
     Raises
     ------
@@ -871,10 +1185,17 @@ def write_image(image: Image, path, ctx, colorspace=None, bit_depth=None, compre
     [0.463, 0.463, 0.463]
     """
     path = os.fspath(path)
+    if isinstance(image, Mask):
+        width, height = image.size
+        with StripWriter(path, ctx, width, height, (channel_name,), None, bit_depth,
+                         compression, dict(metadata or {})) as writer:
+            writer.write(image)
+        return
     merged = {k: v for k, v in image.metadata.items() if _kept_attribute(k)}
     merged.update(metadata or {})
     width, height = image.size
     with StripWriter(path, ctx, width, height, image.channels, colorspace, bit_depth,
                      compression, merged, image.data_window, image.display_window,
-                     image.colorspace) as writer:
+                     image.colorspace, aov_bit_depth, data_channels, image.origin,
+                     other_parts) as writer:
         writer.write(image)

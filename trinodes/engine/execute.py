@@ -97,6 +97,7 @@ class Executor:
         self.disk = DiskCache(disk_cache) if isinstance(disk_cache, str) else disk_cache
         self._instances = {}
         self._result = None
+        self._reader_contexts = []
 
     # -- planning ------------------------------------------------------------------------------
     def plan(self, targets=None) -> list:
@@ -165,8 +166,10 @@ class Executor:
     def stream_reader(self, name):
         """Node ``name``'s strip reader, open (``None`` if it has none); an error opening its
         file names the node."""
+        ctx = self._ctx(name)
+        self._reader_contexts.append(ctx)  # its warnings come when the strips have been read
         try:
-            return self.instance(name).stream_reader(self.params_of(name), self._ctx(name))
+            return self.instance(name).stream_reader(self.params_of(name), ctx)
         except NodeError:
             raise
         except TrinodesError as exc:
@@ -243,6 +246,8 @@ class Executor:
                 consumers[src] -= 1
                 if consumers[src] == 0 and src not in wanted and src not in pinned:
                     values.pop(src, None)  # free what no later node needs
+        for ctx in self._reader_contexts:
+            self.note_warnings(ctx)
         result.streamed = sorted(virtual)
         result.fused = sorted(fused_inner)
         result.baked = sorted(n for g in self.fused.values() if is_baked(self, g) for n in g)

@@ -3,20 +3,21 @@ Image input and output nodes
 ============================
 
 ``read`` brings a file into the graph's working space; ``write`` converts to the file's colour space
-and writes it atomically, with the rendering graph in its metadata. Either path may be a frame
-pattern (``plate.####.exr``, ``plate.%04d.exr``; :mod:`trinodes.sequence.patterns`), expanded with
-the render's frame.
+and writes it atomically, with the render's provenance in its metadata
+(:mod:`trinodes.color.provenance`). Either path may be a frame pattern (``plate.####.exr``,
+``plate.%04d.exr``; :mod:`trinodes.sequence.patterns`), expanded with the render's frame.
 
 Public API (ops): ``read``, ``write``.
 """
 
 from __future__ import annotations
 
-import json
 import os
 
-from ..engine import IMAGE, REQUIRED, Choice, ColorSpace, FilePath, Input, Node, Output, String, register
+from ..engine import (IMAGE, MASK, REQUIRED, Choice, ColorSpace, FilePath, Input, JSONValue, Node,
+                      Output, String, register)
 from ..engine.params import Params
+from ..errors import Issue
 
 __all__ = ["Read", "Write", "file_identity", "frame_file"]
 
@@ -41,9 +42,14 @@ def file_identity(path: str) -> str:
 class Read(Node):
     """Read an image file (EXR, TIFF, PNG, JPEG, DPX, ...) with OpenImageIO into the working space.
 
-    ``colorspace: auto`` takes the file's ``oiio:ColorSpace`` metadata, else the config's file
-    rules, else a default by format (8/16-bit integer files: sRGB; float files: the working space).
-    Files with unassociated alpha (PNG, most TIFFs) are linearised unpremultiplied, then premultiplied.
+    ``colorspace: auto`` takes the file's ``trinodes:ColorSpace`` (what trinodes wrote), else its
+    ``oiio:ColorSpace``, else the config's file rules, else a default by format (8/16-bit integer
+    files: sRGB; float files: the working space); a warning says which tag won when they disagree.
+    Files with unassociated alpha (PNG, most TIFFs) are linearised unpremultiplied, then
+    premultiplied. A truncated or corrupt file is an error naming it. Pixels with a NaN or
+    infinite colour or alpha value are counted (one warning) and, with ``nonfinite: keep``, passed
+    on as they are (the structure nodes leave them unchanged); ``black`` sets those values to 0
+    (``oiiotool --fixnan black``), ``error`` refuses the file.
     """
 
     op = "read"
@@ -54,6 +60,8 @@ class Read(Node):
                  doc="Image file; relative to the graph file's folder."),
         ColorSpace("colorspace", "auto", allow=("auto",), doc="Colour space of the file."),
         String("part", "", doc="Part (subimage) of a multi-part EXR: index or name."),
+        Choice("nonfinite", "keep", choices=("keep", "black", "error"),
+               doc="NaN and infinite pixels: keep them, set them to 0, or refuse the file."),
     )
 
     def key_extra(self, p, ctx):
@@ -85,13 +93,26 @@ class Read(Node):
         from ..color.io import read_image
 
         return {"image": read_image(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
-                                    part=self._part(p))}
+                                    part=self._part(p), nonfinite=p.nonfinite, warn=ctx.warn)}
 
     def stream_reader(self, p, ctx):
         from ..color.io import StripReader
 
         return StripReader(frame_file(p, ctx), ctx.color, colorspace=p.colorspace,
-                           part=self._part(p))
+                           part=self._part(p), nonfinite=p.nonfinite, warn=ctx.warn)
+
+
+def _names_issues(value, where):
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        return [Issue(where, 'expected a list of channel or layer names, e.g. ["P", "N.x"]')]
+    return []
+
+
+def _depth(value):
+    return None if value == "auto" else value
+
+
+_DEPTHS = ("auto", "uint8", "uint16", "half", "float")
 
 
 @register
@@ -99,57 +120,96 @@ class Write(Node):
     """Write an image file atomically (temporary file beside the target, then rename).
 
     Colour is converted from the image's tag to ``colorspace`` (default: the working space for
-    half and float files, the config's sRGB space for 8/16-bit integer files). The
-    file carries ``oiio:ColorSpace`` and the rendering graph as ``trinodes:graph`` metadata.
+    half and float files, the config's sRGB space for 8/16-bit integer files). Every channel
+    keeps the pixel type it was read with (``bit_depth: auto``; EXR per channel); ``bit_depth``
+    sets the colour and alpha channels, ``aov_bit_depth`` the other channels of an EXR. Data
+    channels (``Z``, ``id*``, ``crypto*`` and ``data_channels``) are never converted or rounded.
+    An image read from one part of a multi-part EXR gets the file's other parts copied through
+    bit for bit (``other_parts: keep``). A mask is written as a one-channel data file
+    (``channel_name``). Every file records its colour space (``oiio:ColorSpace`` where the format
+    holds it, ``trinodes:ColorSpace`` always) and the render's provenance: the OCIO config
+    resolved, working space, context variables, versions, the graph and the frame, with
+    ``DateTime`` (``$SOURCE_DATE_EPOCH`` when set) and ``Software``.
     """
 
     op = "write"
     category = "io"
     sink = True
-    inputs = (Input("image", IMAGE),)
+    inputs = (Input("image", MASK, doc="An image, or a mask (written as a one-channel file)."),)
     outputs = ()
     params = (
         FilePath("path", REQUIRED, output=True,
                  doc="Output file; relative to the graph file's folder."),
         ColorSpace("colorspace", None, optional=True, doc="Colour space of the file (default: "
                    "the working space for half/float files, sRGB for integer files)."),
-        Choice("bit_depth", "auto", choices=("auto", "uint8", "uint16", "half", "float"),
-               doc="auto: uint8 for PNG/JPEG, uint16 for TIFF/DPX, half for EXR."),
+        Choice("bit_depth", "auto", choices=_DEPTHS,
+               doc="Colour and alpha; auto: as read, else uint8 for PNG/JPEG, uint16 for "
+                   "TIFF/DPX, half for EXR."),
         String("compression", "", doc="EXR/TIFF compression (e.g. zip, piz, dwaa:45, lzw)."),
+        Choice("aov_bit_depth", "auto", choices=_DEPTHS,
+               doc="Extra (non-data) channels of an EXR; auto: as read, else bit_depth."),
+        JSONValue("data_channels", [], validator=_names_issues,
+                  doc="More channels (or layers) never converted or rounded, beside Z, id* and "
+                      "crypto*."),
+        Choice("other_parts", "keep", choices=("keep", "drop"),
+               doc="The other parts of the multi-part EXR the image was read from."),
+        String("channel_name", "Y", doc="Channel of the file when a mask is written."),
     )
 
     def check(self, params, where, ctx):
         from ..color.io import check_output
-        from ..errors import Issue
 
-        bit_depth = None if params["bit_depth"] == "auto" else params["bit_depth"]
-        problems = check_output(params["path"], bit_depth, params["compression"] or None)
+        problems = check_output(params["path"], _depth(params["bit_depth"]),
+                                params["compression"] or None)
+        aov = check_output(params["path"], _depth(params["aov_bit_depth"])).get("bit_depth")
+        if aov:
+            problems["aov_bit_depth"] = aov
+        if not params["channel_name"]:
+            problems["channel_name"] = "expected a channel name"
         return [Issue(f"{where}/params/{field}", message) for field, message in problems.items()]
 
     @staticmethod
-    def _metadata(ctx) -> dict:
-        metadata = {"trinodes:graph": json.dumps(ctx.graph.to_dict()) if ctx.graph else ""}
-        if ctx.frame is not None:
-            metadata["trinodes:frame"] = int(ctx.frame)
+    def _metadata(ctx, image) -> dict:
+        from ..color.provenance import provenance
+
+        metadata = {k: v for k, v in image.metadata.items() if not k.startswith("trinodes:")}
+        metadata.update(provenance(ctx.color, ctx.graph.to_dict() if ctx.graph else None,
+                                   ctx.frame))
         return metadata
 
     def compute(self, inputs, p, ctx):
+        from ..color.image import Mask
+
         image = inputs["image"]
+        if isinstance(image, Mask):
+            return self._write_mask(image, p, ctx)
         width, height = image.size
         with self.stream_writer(inputs, p, ctx, image, width, height) as writer:
             writer.write(image)
+        return {}
+
+    def _write_mask(self, mask, p, ctx):
+        from ..color.io import StripWriter
+        from ..color.provenance import provenance
+
+        width, height = mask.size
+        metadata = provenance(ctx.color, ctx.graph.to_dict() if ctx.graph else None, ctx.frame)
+        writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, (p.channel_name,),
+                             None, _depth(p.bit_depth), p.compression or None, metadata)
+        with _Recorded(writer, ctx) as recorded:
+            recorded.write(mask)
         return {}
 
     def stream_writer(self, inputs, p, ctx, first_strip, width, height):
         from ..color.io import StripWriter
 
         x, y = first_strip.data_window[:2]
-        merged = dict(first_strip.metadata)
-        merged.update(self._metadata(ctx))
         writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, first_strip.channels,
-                             p.colorspace, None if p.bit_depth == "auto" else p.bit_depth,
-                             p.compression or None, merged, (x, y, width, height),
-                             first_strip.display_window, first_strip.colorspace)
+                             p.colorspace, _depth(p.bit_depth), p.compression or None,
+                             self._metadata(ctx, first_strip), (x, y, width, height),
+                             first_strip.display_window, first_strip.colorspace,
+                             _depth(p.aov_bit_depth), tuple(p.data_channels),
+                             first_strip.origin, p.other_parts)
         return _Recorded(writer, ctx)
 
 
