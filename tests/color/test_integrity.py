@@ -1,0 +1,95 @@
+"""Truncated and corrupt input files: refused by render (any decode error) and by validate
+(the cheap checks of trinodes.color.integrity), never a half-written output (issue 12)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from trinodes.cli import main
+from trinodes.color.integrity import truncation
+
+FORMATS = {"jpg": "uint8", "png": "uint8", "tif": "uint16", "dpx": "uint16", "exr": "half"}
+CHEAP = {"jpg", "png", "exr", "dpx"}  # the formats validate's cheap checks cover
+
+
+def _write(path, fmt):
+    rng = np.random.default_rng(1)
+    buf = oiio.ImageBuf(oiio.ImageSpec(64, 48, 3, fmt))
+    buf.set_pixels(oiio.ROI(), rng.random((48, 64, 3)).astype(np.float32))
+    assert buf.write(str(path)), buf.geterror()
+    return path
+
+
+def _truncated(tmp_path, ext):
+    full = _write(tmp_path / f"full.{ext}", FORMATS[ext])
+    cut = tmp_path / f"cut.{ext}"
+    data = full.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    return full, cut
+
+
+def _graph(tmp_path, src, out="out.exr"):
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps({"trinodes_graph": 1, "nodes": {
+        "src": {"op": "read", "params": {"path": src}},
+        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": out}}}}))
+    return path
+
+
+@pytest.mark.parametrize("ext", sorted(FORMATS))
+def test_cheap_checks(tmp_path, ext):
+    full, cut = _truncated(tmp_path, ext)
+    assert truncation(full) is None
+    found = truncation(cut)
+    assert (found is not None) == (ext in CHEAP), found
+    if found:
+        assert "truncated" in found
+
+
+@pytest.mark.parametrize("ext", sorted(FORMATS))
+def test_truncated_input_is_exit_2_and_leaves_outputs(tmp_path, ext, capsys):
+    _, cut = _truncated(tmp_path, ext)
+    graph = _graph(tmp_path, cut.name)
+    out = tmp_path / "out.exr"
+    out.write_bytes(b"an earlier render")
+    assert main(["render", str(graph), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"cut.{ext}" in err and "Traceback" not in err
+    assert out.read_bytes() == b"an earlier render"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"full.{ext}", f"cut.{ext}", "g.json", "out.exr"])           # no temporary file left
+    if ext in CHEAP:
+        assert main(["validate", str(graph)]) == 2
+        err = capsys.readouterr().err
+        assert "/nodes/src/params/path" in err and "truncated" in err and f"cut.{ext}" in err
+
+
+@pytest.mark.parametrize("ext", sorted(FORMATS))
+def test_intact_input_validates_and_renders(tmp_path, ext):
+    full, _ = _truncated(tmp_path, ext)
+    graph = _graph(tmp_path, full.name)
+    assert main(["validate", str(graph)]) == 0
+    assert main(["render", str(graph), "--quiet"]) == 0
+
+
+def test_truncated_jpeg_streamed_is_refused(tmp_path):
+    # the strip reader checks OIIO's error state after every strip too
+    from trinodes.color.config import ColorContext
+    from trinodes.color.io import StripReader
+    from trinodes.errors import ImageIOError
+
+    _, cut = _truncated(tmp_path, "jpg")
+    with pytest.raises(ImageIOError, match=r"cut\.jpg: cannot read pixels: .*Premature end"):
+        with StripReader(cut, ColorContext.from_sources(env={}), rows=8) as reader:
+            list(reader)
+
+
+def test_exr_tail_cut_inside_last_chunk(tmp_path):
+    full = _write(tmp_path / "f.exr", "half")
+    cut = tmp_path / "c.exr"
+    cut.write_bytes(full.read_bytes()[:-10])
+    assert "last chunk" in truncation(cut)
