@@ -103,12 +103,25 @@ def cmd_render(args) -> int:
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.verbose:
+        _print_color(graph, args)
         for name, seconds in result.timings.items():
             print(f"  {name:<24} {seconds * 1000:9.1f} ms", file=sys.stderr)
     if not args.quiet:
         for path in result.written:
             print(path)
     return EXIT_OK
+
+
+def _print_color(graph, args) -> None:
+    """The config and context a render used (``render --verbose``)."""
+    from .color.provenance import describe_color
+    from .engine.validate import color_context_for
+
+    color = describe_color(color_context_for(graph, ocio=args.ocio,
+                                             context_vars=context_vars(args)))
+    context = ", ".join(f"{k}={v}" for k, v in color["context"].items()) or "none"
+    print(f"  config {color['config']} ({color['name']}, cache id {color['cache_id']}), "
+          f"working space {color['working_space']}, context: {context}", file=sys.stderr)
 
 
 def cmd_nodes(args) -> int:
@@ -276,7 +289,8 @@ def _render_flags(parser):
                         help="preview LUT input shaper: auto (default), log, acescct, linear")
     talk = parser.add_mutually_exclusive_group()
     talk.add_argument("--quiet", action="store_true", help="print nothing on success")
-    talk.add_argument("--verbose", action="store_true", help="print per-node timings")
+    talk.add_argument("--verbose", action="store_true", help="print per-node timings and the "
+                      "OCIO config and context used")
     parser.add_argument("--frames", metavar="RANGE", help="render these frames of a sequence "
                         "graph: 1001-1100, 1001-1100x2, 1,5,10-20")
     parser.add_argument("--workers", metavar="N", type=positive_int, help="frames rendered at "

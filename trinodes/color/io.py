@@ -1103,7 +1103,7 @@ class StripWriter:
             if not out.close():
                 raise ImageIOError(f"{self.path}: cannot finish image: {_oiio_error(out)}")
             if self.format.name == "DPX":
-                tags.add_dpx_user_data(self._temp, self._attributes)
+                tags.add_dpx_user_data(self._temp, self._attributes, os.path.basename(self.path))
             os.replace(self._temp, self.path)
         except OSError as exc:
             self.abort()

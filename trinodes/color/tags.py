@@ -3,7 +3,7 @@ trinodes attributes in every file format
 ========================================
 
 EXR and PNG keep any string attribute (``trinodes:ColorSpace``, ``trinodes:graph``...) as it is.
-TIFF, JPEG and DPX keep only their own fields, so :func:`carry` packs every ``trinodes:*``
+(PNG: as text, numbers too). TIFF, JPEG and DPX keep only their own fields, so :func:`carry` packs every ``trinodes:*``
 attribute into one field the format does keep, as a JSON object, and :func:`unpack` unpacks it
 on reading:
 
@@ -51,6 +51,9 @@ def carry(ext: str, attributes: dict) -> dict:
     ones moved into the carrier field; for DPX they are left out (see
     :func:`add_dpx_user_data`); other formats unchanged."""
     carrier = CARRIERS.get(ext.lower())
+    if ext.lower() == ".png":  # PNG text chunks hold strings only
+        return {k: str(v) if k.startswith(PREFIX) and not isinstance(v, str) else v
+                for k, v in attributes.items()}
     if carrier is None:
         return dict(attributes)
     out = {k: v for k, v in attributes.items() if not k.startswith(PREFIX) and k != carrier}
@@ -85,16 +88,17 @@ def is_carrier(name: str) -> bool:
     return name in CARRIERS.values()
 
 
-def add_dpx_user_data(path, attributes: dict) -> None:
+def add_dpx_user_data(path, attributes: dict, file_name=None) -> None:
     """Write the ``trinodes:*`` attributes into the user-defined data section of the DPX file
     ``path`` (as OpenImageIO wrote it: no user data yet), moving the image data when the space
-    before it is too small; offsets and the file size in the header follow."""
+    before it is too small; offsets and the file size in the header follow. ``file_name``
+    replaces the header's file name (OpenImageIO records the temporary file's)."""
     payload = _packed(attributes).encode("utf-8")
-    if payload == b"{}":
-        return
     user = _DPX_USER_ID.ljust(32, b"\0") + payload + b"\0"
     with open(path, "rb") as fh:
         header = bytearray(fh.read(_DPX_HEADER))
+    if file_name is not None:
+        header[36:136] = os.fsencode(file_name)[:99].ljust(100, b"\0")
     order = ">" if header[:4] == b"SDPX" else "<"
     offset = struct.unpack_from(order + "I", header, 4)[0]
     size = os.path.getsize(path)
