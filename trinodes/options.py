@@ -34,9 +34,12 @@ def context_vars(args) -> dict:
 
 
 def load_graph(args):
-    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied."""
+    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied and
+    ``${NAME}`` expanded (:mod:`trinodes.engine.variables`)."""
     from .engine.graph import Graph, parse_set
+    from .engine.variables import expand_variables
 
     graph = Graph.load(args.graph)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
-    return graph.with_overrides(overrides) if overrides else graph
+    graph = graph.with_overrides(overrides) if overrides else graph
+    return expand_variables(graph, context_vars(args))

@@ -6,7 +6,8 @@ The method as nodes: fit a structure to an image, read and write structure files
 recolor an image from a source to a target structure, filter colours towards or away from their
 triangles, and bring out-of-gamut colours back. Every pixel node here works on linear values: an
 input tagged in another colour space is converted to the graph's working space first, and the output
-is tagged with the working space. Alpha and extra channels pass through unchanged.
+is tagged with the working space. Alpha and extra channels pass through unchanged, and so do
+pixels with a NaN or infinite colour value (bit for bit; the method runs on the finite ones).
 
 Public API (ops): ``fit_structure``, ``read_structure``, ``write_structure``, ``edit_structure``,
 ``recolor``, ``structural_filter``, ``gamut_reproject``.
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..color.nonfinite import keep_nonfinite
 from ..engine import (IMAGE, MASK, REQUIRED, STRUCTURE, Bool, Choice, ColorNode, ColorSpace,
                       FilePath, Float, FloatOrList, Input, Int, JSONValue, Node, Output, String,
                       Vector, register)
@@ -346,7 +348,7 @@ class Recolor(ColorNode):
     def apply(self, rgb, p, inputs, ctx, state=None):
         from ..method.recolor import recolor
 
-        return recolor(rgb, *state)
+        return keep_nonfinite(rgb, lambda finite: recolor(finite, *state))
 
 
 @register
@@ -375,7 +377,8 @@ class StructuralFilter(ColorNode):
     def apply(self, rgb, p, inputs, ctx, state=None):
         from ..method.filter import structural_filter
 
-        return structural_filter(rgb, state, factor=p.factor, mode=p.mode, sigma=p.sigma)
+        return keep_nonfinite(rgb, lambda finite: structural_filter(
+            finite, state, factor=p.factor, mode=p.mode, sigma=p.sigma))
 
 
 def _aces_rgc_processor(ctx):
@@ -442,6 +445,10 @@ class GamutReproject(ColorNode):
         return space, axis[0], axis[1]
 
     def apply(self, rgb, p, inputs, ctx, state=None):
+        return keep_nonfinite(rgb, lambda finite: self._reproject(finite, p, ctx, state))
+
+    @staticmethod
+    def _reproject(rgb, p, ctx, state):
         from ..method.gamut import gamut_reproject
 
         if p.method == "aces_rgc":
