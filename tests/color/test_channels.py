@@ -103,7 +103,7 @@ def test_read_write_keeps_types_values_and_parts(tmp_path):
                           capture_output=True, text=True, check=True).stdout
     assert "2 subimages" in info and "Z (float)" in info and "R (half)" in info
     diff = subprocess.run([str(OIIOTOOL), "-a", str(src), "-a", str(tmp_path / "out.exr"),
-                           "--diff"], capture_output=True, text=True)
+                           "--diff"], capture_output=True, text=True, check=False)
     assert diff.returncode == 0 and "PASS" in diff.stdout
 
 

@@ -77,7 +77,7 @@ def test_large_dpx_user_data_moves_the_pixels(tmp_path, ctx):
     small = tmp_path / "small.dpx"
     write_image(img, small, ctx, colorspace="ACEScct", bit_depth="uint16")
     diff = subprocess.run([str(OIIOTOOL), str(path), str(small), "--diff"], capture_output=True,
-                          text=True)
+                          text=True, check=False)
     assert diff.returncode == 0, diff.stdout
 
 

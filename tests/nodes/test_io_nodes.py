@@ -4,19 +4,16 @@
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import read_image as read_raw
+from image_files import write_image as write_raw
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from image_files import read_image as read_raw, write_image as write_raw  # noqa: E402
-
-from trinodes.cli import main  # noqa: E402
-from trinodes.engine import Graph  # noqa: E402
-from trinodes.errors import NodeError, ValidationError  # noqa: E402
+from trinodes.cli import main
+from trinodes.engine import Graph
+from trinodes.errors import NodeError, ValidationError
 
 BAD = [(0, 0, 0, np.nan), (1, 3, 1, np.inf), (2, 5, 2, -np.inf), (3, 7, 0, -np.inf),
        (4, 2, 1, np.nan), (5, 9, 2, np.inf)]  # (row, column, channel, value)
@@ -58,8 +55,8 @@ def test_nonfinite_pixels_pass_the_method_nodes_unchanged(tmp_path):
     _method_graph(tmp_path, "clean.exr", "clean_out.exr").render()
     result = _method_graph(tmp_path, "dirty.exr", "dirty_out.exr").render()
     warnings = [w for w in result.warnings if "non-finite" in w]
-    assert warnings == [f"/nodes/src: {tmp_path / 'dirty.exr'}: 7 non-finite (NaN or infinite) "
-                        "pixels; kept as they are"]
+    assert warnings == [(f"/nodes/src: {tmp_path / 'dirty.exr'}: 7 non-finite (NaN or infinite) "
+                         "pixels; kept as they are")]
     a, b = read_raw(tmp_path / "clean_out.exr"), read_raw(tmp_path / "dirty_out.exr")
     bad = ~np.isfinite(dirty).all(-1)
     assert bad.sum() == 7

@@ -90,7 +90,7 @@ def _exr_chunks(header) -> int | None:
         return struct.unpack("<i", header[b"chunkCount"][1])[0]
     if b"tiles" in header:
         return None  # tiled single-part files: levels make the count long to derive; skipped
-    x0, y0, x1, y1 = struct.unpack("<4i", header[b"dataWindow"][1])
+    _, y0, _, y1 = struct.unpack("<4i", header[b"dataWindow"][1])
     lines = _EXR_LINES.get(header[b"compression"][1][0], 1)
     return -(-(y1 - y0 + 1) // lines)
 

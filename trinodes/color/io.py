@@ -20,13 +20,20 @@ Reading
 - Grey images become colour: a 1-channel image (``Y``) is replicated into ``R, G, B``; a
   2-channel ``Y, A`` image into ``R, G, B, A``. This holds for data images too: every image on
   an edge has three colour channels.
-- ``colorspace="auto"`` picks the source space from, in order: the file's ``oiio:ColorSpace``
-  (mapped by ``ColorContext.map_interop_name``), the ``trinodes:ColorSpace`` that
-  :func:`write_image` stores (EXR and PNG keep it), the config's file rules (only a rule other than
-  the Default rule counts), else the format default: float/half pixels are ``scene_linear``;
-  integer pixels (8/16-bit PNG, JPEG, TIFF, DPX) are sRGB-encoded Rec.709 (the config space
-  ``srgb_rec709_scene`` / ``sRGB`` maps to; ColorError if the config has none). A warning tells
-  when the file's tag is not in the config or disagrees with ``trinodes:ColorSpace``.
+- ``colorspace="auto"`` picks the source space from, in order: the ``trinodes:ColorSpace`` that
+  :func:`write_image` stores in every format (:mod:`trinodes.color.tags`), the file's
+  ``oiio:ColorSpace`` (mapped by ``ColorContext.map_interop_name``), the config's file rules
+  (only a rule other than the Default rule counts), else the format default: float/half pixels
+  are ``scene_linear``; integer pixels (8/16-bit PNG, JPEG, TIFF, DPX) are sRGB-encoded Rec.709
+  (the config space ``srgb_rec709_scene`` / ``sRGB`` maps to; ColorError if the config has
+  none). One warning (through ``warn``) tells when a tag is not in the config, or when the two
+  tags disagree in a file trinodes did not write, and which won.
+- Every read checks OpenImageIO's error state: a truncated or corrupt file (a JPEG that decodes
+  with grey rows included) is an :class:`~trinodes.errors.ImageIOError` naming the file.
+- Pixels with a NaN or infinite colour or alpha value are counted (one warning with the count)
+  and, by ``nonfinite``, kept as stored (never colour converted), set to 0, or refused.
+- The image's :class:`~trinodes.color.image.Origin` records the file, part, colour space and
+  the pixel type of each channel.
 - Data colour spaces (``isdata``) are never converted: the image keeps the data tag.
 - Metadata keeps the OIIO attributes of simple types (strings, numbers, short number tuples),
   minus those describing the file's encoding (``oiio:*``, ``tiff:*``, ``png:*``, ``jpeg:*``,
@@ -44,12 +51,19 @@ Writing
   (``oiio:UnassociatedAlpha=1``), so an 8-bit PNG round trip is exact (except the colour of fully
   transparent pixels, which premultiplication makes 0). JPEG has no alpha: it gets the image over
   black (the premultiplied colour). Only EXR and TIFF keep extra channels.
-- ``oiio:ColorSpace`` and ``trinodes:ColorSpace`` record the written space. OIIO stores it as
-  the EXR ``colorInteropID`` when the space has an interop id (``trinodes:ColorSpace`` covers
-  the others); PNG keeps sRGB, gamma and linear Rec.709 tags; DPX keeps sRGB and a linear
-  transfer (read back as linear Rec.709, whatever the primaries); TIFF and JPEG keep at most
-  sRGB. Read files written in other spaces with an explicit ``colorspace``. Custom string
-  metadata (``trinodes:graph``) survives in EXR and PNG only.
+- Each channel keeps the pixel type it was read with by default (EXR per channel; other
+  formats hold one type); ``bit_depth`` sets colour and alpha, ``aov_bit_depth`` the other EXR
+  channels; data channels (:func:`is_data_channel`) are never converted nor rounded.
+- An image read from one part of a multi-part EXR, written as EXR, gets the other parts of
+  that file copied bit for bit (``other_parts="keep"``), in their places, with their names.
+- ``oiio:ColorSpace`` records the written space where OIIO can carry it (EXR
+  ``colorInteropID``; PNG sRGB, gamma and linear Rec.709; DPX sRGB and linear; TIFF and JPEG
+  sRGB), ``trinodes:ColorSpace`` always: as an attribute in EXR and PNG, packed with the other
+  ``trinodes:*`` attributes in TIFF ``DocumentName``, JPEG EXIF ``ImageHistory`` and the DPX
+  user data (:mod:`trinodes.color.tags`). Attributes describing the source's colour encoding
+  (ICC profile, EXIF colour space, Photoshop colour data) are dropped when the colour space
+  changes.
+- A :class:`~trinodes.color.image.Mask` is written as a one-channel data file.
 - Files are written to a temporary file beside the target (``.NAME.tmp-PID-RANDOM.EXT``) and moved
   into place with ``os.replace``; on any failure the temporary file is removed, so a failed write
   never leaves a partial file nor destroys an existing one.

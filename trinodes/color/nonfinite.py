@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["POLICIES", "nonfinite_pixels", "fix_nonfinite", "keep_nonfinite"]
+__all__ = ["POLICIES", "fix_nonfinite", "keep_nonfinite", "nonfinite_pixels"]
 
 #: ``keep``: as stored; ``black``: every non-finite value becomes 0; ``error``: refuse the file.
 POLICIES = ("keep", "black", "error")

@@ -31,7 +31,7 @@ import PyOpenColorIO as ocio
 from trinodes import __version__
 from trinodes.color.config import config_variables
 
-__all__ = ["provenance", "render_time", "describe_color"]
+__all__ = ["describe_color", "provenance", "render_time"]
 
 
 def render_time(env=os.environ) -> str:

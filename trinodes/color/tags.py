@@ -28,7 +28,7 @@ import os
 import shutil
 import struct
 
-__all__ = ["CARRIERS", "carry", "unpack", "add_dpx_user_data"]
+__all__ = ["CARRIERS", "add_dpx_user_data", "carry", "unpack"]
 
 PREFIX = "trinodes:"
 

@@ -25,7 +25,7 @@ import re
 
 from ..errors import Issue, ValidationError
 
-__all__ = ["expand_variables", "expand_text"]
+__all__ = ["expand_text", "expand_variables"]
 
 _TOKEN = re.compile(r"\$\$\{|\$\{(frame(?::[^}]*)?)\}|\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
