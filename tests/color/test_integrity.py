@@ -13,7 +13,7 @@ from trinodes.cli import main
 from trinodes.color.integrity import truncation
 
 FORMATS = {"jpg": "uint8", "png": "uint8", "tif": "uint16", "dpx": "uint16", "exr": "half"}
-CHEAP = {"jpg", "png", "exr", "dpx"}  # the formats validate's cheap checks cover
+CHEAP = set(FORMATS)  # validate's cheap checks cover every format written
 
 
 def _write(path, fmt):
@@ -93,3 +93,41 @@ def test_exr_tail_cut_inside_last_chunk(tmp_path):
     cut = tmp_path / "c.exr"
     cut.write_bytes(full.read_bytes()[:-10])
     assert "last chunk" in truncation(cut)
+
+
+@pytest.mark.parametrize("ext, options", [
+    ("exr", {"compression": "piz"}), ("exr", {"compression": "dwaa:45"}),
+    ("exr", {"compression": "none"}), ("exr", {"tile": (16, 16)}),
+    ("tif", {"tile": (16, 16)}), ("tif", {"compression": "lzw"})])
+def test_no_false_alarm_on_intact_layouts(tmp_path, ext, options):
+    spec = oiio.ImageSpec(64, 48, 3, "half" if ext == "exr" else "uint16")
+    if "tile" in options:
+        spec.tile_width, spec.tile_height = options["tile"]
+    if "compression" in options:
+        spec.attribute("compression", options["compression"])
+    buf = oiio.ImageBuf(spec)
+    buf.set_pixels(oiio.ROI(), np.random.default_rng(2).random((48, 64, 3)).astype(np.float32))
+    path = tmp_path / f"ok.{ext}"
+    assert buf.write(str(path)), buf.geterror()
+    assert truncation(path) is None
+    data = path.read_bytes()
+    (tmp_path / f"cut.{ext}").write_bytes(data[: len(data) // 2])
+    if "tile" not in options or ext == "tif":      # single-part tiled EXR: no cheap count
+        assert truncation(tmp_path / f"cut.{ext}") is not None
+
+
+def test_multi_part_exr(tmp_path):
+    path = str(tmp_path / "parts.exr")
+    a, b = oiio.ImageSpec(32, 16, 3, "half"), oiio.ImageSpec(32, 16, 1, "float")
+    a.attribute("oiio:subimagename", "a")
+    b.attribute("oiio:subimagename", "b")
+    out = oiio.ImageOutput.create(path)
+    assert out.open(path, (a, b))
+    out.write_image(np.zeros((16, 32, 3), np.float32))
+    assert out.open(path, b, "AppendSubimage")
+    out.write_image(np.ones((16, 32, 1), np.float32))
+    out.close()
+    assert truncation(path) is None
+    data = open(path, "rb").read()
+    (tmp_path / "cut.exr").write_bytes(data[:-20])
+    assert truncation(tmp_path / "cut.exr") is not None

@@ -8,6 +8,7 @@ Checks that find a truncated file from a few bytes of it, without decoding pixel
 - JPEG: the end-of-image marker after the last scan;
 - PNG: the ``IEND`` chunk;
 - EXR: every chunk offset inside the file, and the last chunk complete;
+- TIFF: the first image's strips (or tiles) inside the file;
 - DPX: the file size the header records.
 
 Public API: :func:`truncation`.
@@ -124,7 +125,45 @@ def _exr(data) -> str | None:
     return None
 
 
-_CHECKS = {".jpg": _jpeg, ".jpeg": _jpeg, ".png": _png, ".exr": _exr, ".dpx": _dpx}
+_TIFF_SIZES = {3: 2, 4: 4}  # SHORT, LONG
+_TIFF_PAIRS = ((273, 279), (324, 325))  # (Strip|Tile)Offsets, (Strip|Tile)ByteCounts
+
+
+def _tiff_values(data, order, entry):
+    kind, count, inline = struct.unpack_from(order + "HII", data, entry + 2)
+    size = _TIFF_SIZES.get(kind)
+    if size is None:
+        raise ValueError
+    at = entry + 8 if size * count <= 4 else inline
+    if at + size * count > len(data):
+        raise ValueError
+    return struct.unpack_from(order + ("H" if size == 2 else "I") * count, data, at)
+
+
+def _tiff(data) -> str | None:
+    order = {b"II*\0": "<", b"MM\0*": ">"}.get(bytes(data[:4]))
+    if order is None:
+        return None  # BigTIFF and others: no cheap check
+    try:
+        ifd = struct.unpack_from(order + "I", data, 4)[0]
+        entries = struct.unpack_from(order + "H", data, ifd)[0]
+        found = {}
+        for i in range(entries):
+            entry = ifd + 2 + 12 * i
+            tag = struct.unpack_from(order + "H", data, entry)[0]
+            if tag in (273, 279, 324, 325):
+                found[tag] = _tiff_values(data, order, entry)
+    except (ValueError, struct.error):
+        return "truncated or corrupt TIFF header"
+    for offsets, counts in _TIFF_PAIRS:
+        if offsets in found and counts in found:
+            end = max(o + c for o, c in zip(found[offsets], found[counts]))
+            if end > len(data):
+                return f"truncated TIFF file (image data ends at byte {end} of {len(data)})"
+    return None
+
+
+_CHECKS = {".tif": _tiff, ".tiff": _tiff, ".jpg": _jpeg, ".jpeg": _jpeg, ".png": _png, ".exr": _exr, ".dpx": _dpx}
 
 
 def truncation(path) -> str | None:
