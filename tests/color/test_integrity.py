@@ -131,3 +131,10 @@ def test_multi_part_exr(tmp_path):
     data = open(path, "rb").read()
     (tmp_path / "cut.exr").write_bytes(data[:-20])
     assert truncation(tmp_path / "cut.exr") is not None
+
+
+def test_fit_refuses_a_truncated_jpeg(tmp_path, capsys):
+    _, cut = _truncated(tmp_path, "jpg")
+    assert main(["fit", str(cut), "-o", str(tmp_path / "s.json")]) == 2
+    assert "Premature end of JPEG file" in capsys.readouterr().err
+    assert not (tmp_path / "s.json").exists()

@@ -131,7 +131,25 @@ def test_provenance_in_every_output(tmp_path, ext, monkeypatch):
     assert not spec.getattribute("photoshop:ICCProfile")   # the colour space changed
 
 
-def test_provenance_in_png_and_frames(tmp_path, monkeypatch):
+def test_cli_reports_disagreeing_tags_once_as_a_trinodes_warning(tmp_path, capsys):
+    buf = oiio.ImageBuf(oiio.ImageSpec(4, 4, 3, "uint8"))
+    buf.set_pixels(oiio.ROI(), _smooth(4, 4))
+    buf.specmod().attribute("trinodes:ColorSpace", "ACEScct")
+    buf.specmod().attribute("Software", "another tool")
+    assert buf.write(str(tmp_path / "in.png"))
+    graph = tmp_path / "g.json"
+    graph.write_text(json.dumps({"trinodes_graph": 1, "nodes": {
+        "src": {"op": "read", "params": {"path": "in.png"}},
+        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "out.exr"}}}}))
+    assert main(["render", str(graph), "--quiet"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"warning: /nodes/src: {tmp_path / 'in.png'}: trinodes:ColorSpace 'ACEScct' "
+                   "and oiio:ColorSpace 'srgb_rec709_scene' disagree; using trinodes:ColorSpace "
+                   "'ACEScct'"]
+
+
+@pytest.mark.parametrize("ext, depth", [(".png", "uint16"), (".jpg", "uint8")])
+def test_provenance_in_png_jpeg_and_frames(tmp_path, monkeypatch, ext, depth):
     graph = tmp_path / "g.json"
     buf = oiio.ImageBuf(oiio.ImageSpec(4, 4, 3, "uint8"))
     buf.set_pixels(oiio.ROI(), _smooth(4, 4))
@@ -139,16 +157,23 @@ def test_provenance_in_png_and_frames(tmp_path, monkeypatch):
     graph.write_text(json.dumps({"trinodes_graph": 1, "nodes": {
         "src": {"op": "read", "params": {"path": "in.png"}},
         "out": {"op": "write", "inputs": {"image": "src"},
-                "params": {"path": "out.####.png", "bit_depth": "uint16"}}}}))
+                "params": {"path": f"out.####{ext}", "bit_depth": depth}}}}))
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
     g = trinodes.Graph.load(graph)
     g.render(frame=1001)
-    spec = _spec(tmp_path / "out.1001.png")
+    spec = _spec(tmp_path / f"out.1001{ext}")
     ours = tags.unpack(spec)
-    assert ours["trinodes:frame"] == "1001" and ours["trinodes:config"].startswith("ocio://")
-    assert spec.get_string_attribute("DateTime") == "1970:01:01 00:00:00"
-    # the input is sRGB and so is the output: its encoding metadata may stay
+    assert int(ours["trinodes:frame"]) == 1001
+    assert ours["trinodes:config"] == "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
+    assert ours["trinodes:configName"] and ours["trinodes:configCacheID"]
+    assert ours["trinodes:workingSpace"] == "ACEScg"
+    assert ours["trinodes:version"] == trinodes.__version__
+    assert ours["trinodes:ocioVersion"] == ocio.__version__
+    assert ours["trinodes:oiioVersion"] == oiio.__version__
+    assert json.loads(ours["trinodes:graph"])["nodes"]["out"]["params"]["bit_depth"] == depth
     assert json.loads(ours["trinodes:context"]) == {}
+    assert spec.get_string_attribute("DateTime") == "1970:01:01 00:00:00"
+    assert spec.get_string_attribute("Software") == f"trinodes {trinodes.__version__}"
 
 
 @pytest.mark.parametrize("ext", [".exr", ".tif", ".dpx"])

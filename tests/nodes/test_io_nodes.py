@@ -65,6 +65,18 @@ def test_nonfinite_pixels_pass_the_method_nodes_unchanged(tmp_path):
     assert not np.array_equal(a, clean)                  # the nodes did change the image
 
 
+def test_streamed_read_warns_once_too(tmp_path):
+    _frames(tmp_path)
+    g = Graph(path=str(tmp_path / "g.json"))
+    g.add("src", "read", path="dirty.exr")
+    g.add("out", "write", inputs={"image": "src"}, path="out.exr", bit_depth="float")
+    result = g.render(stream_pixels=1, strip_rows=3)
+    assert result.streamed == ["src"]
+    assert [w for w in result.warnings if "non-finite" in w] == [
+        f"/nodes/src: {tmp_path / 'dirty.exr'}: 7 non-finite (NaN or infinite) pixels; "
+        "kept as they are"]
+
+
 @pytest.mark.parametrize("policy", ["black", "error"])
 def test_nonfinite_choices(tmp_path, policy):
     _, dirty = _frames(tmp_path)
