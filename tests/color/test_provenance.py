@@ -197,3 +197,12 @@ def test_verbose_prints_config_and_context(tmp_path, monkeypatch, capsys):
                  "SHOT=sh020"]) == 0
     err = capsys.readouterr().err
     assert "config ocio://cg-config" in err and "SEQ=sq01, SHOT=sh020" in err
+
+
+def test_a_graph_too_big_for_jpeg_exif_is_left_out(tmp_path, ctx):
+    path = tmp_path / "big.jpg"
+    write_image(Image(_smooth(), "ACEScg"), path, ctx, metadata={"trinodes:graph": "x" * 70000})
+    ours = tags.unpack(_spec(path))
+    assert "trinodes:graph" not in ours and ours["trinodes:graphOmitted"].startswith("70000")
+    assert ours["trinodes:ColorSpace"] == "sRGB Encoded Rec.709 (sRGB)"
+    read_image(path, ctx)                                   # still a valid JPEG

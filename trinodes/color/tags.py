@@ -41,9 +41,20 @@ _DPX_HEADER = 2048          # generic + industry headers; the user data section 
 _DPX_ALIGN = 8192
 
 
-def _packed(attributes: dict) -> str:
-    return json.dumps({k: v for k, v in attributes.items() if k.startswith(PREFIX)},
-                      sort_keys=True)
+#: Longest packed text a carrier holds (a JPEG APP1 segment is at most 64 KiB; DPX user data
+#: at most 1 MiB); beyond it the graph is left out and ``trinodes:graphOmitted`` says so.
+_LIMITS = {"Exif:ImageHistory": 60_000, "dpx:UserData": 1_000_000}
+
+
+def _packed(attributes: dict, carrier=None) -> str:
+    ours = {k: v for k, v in attributes.items() if k.startswith(PREFIX)}
+    text = json.dumps(ours, sort_keys=True)
+    limit = _LIMITS.get(carrier)
+    if limit and len(text.encode("utf-8")) > limit and "trinodes:graph" in ours:
+        size = len(str(ours.pop("trinodes:graph")).encode("utf-8"))
+        ours["trinodes:graphOmitted"] = f"{size} bytes: more than this format's field holds"
+        text = json.dumps(ours, sort_keys=True)
+    return text
 
 
 def carry(ext: str, attributes: dict) -> dict:
@@ -58,7 +69,7 @@ def carry(ext: str, attributes: dict) -> dict:
         return dict(attributes)
     out = {k: v for k, v in attributes.items() if not k.startswith(PREFIX) and k != carrier}
     if carrier != "dpx:UserData" and any(k.startswith(PREFIX) for k in attributes):
-        out[carrier] = _packed(attributes)
+        out[carrier] = _packed(attributes, carrier)
     return out
 
 
@@ -93,7 +104,7 @@ def add_dpx_user_data(path, attributes: dict, file_name=None) -> None:
     ``path`` (as OpenImageIO wrote it: no user data yet), moving the image data when the space
     before it is too small; offsets and the file size in the header follow. ``file_name``
     replaces the header's file name (OpenImageIO records the temporary file's)."""
-    payload = _packed(attributes).encode("utf-8")
+    payload = _packed(attributes, "dpx:UserData").encode("utf-8")
     user = _DPX_USER_ID.ljust(32, b"\0") + payload + b"\0"
     with open(path, "rb") as fh:
         header = bytearray(fh.read(_DPX_HEADER))
