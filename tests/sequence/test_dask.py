@@ -33,6 +33,16 @@ def cluster():
         yield c
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _reproducible():
+    # outputs record their render time unless SOURCE_DATE_EPOCH is set: set before the
+    # workers start (autouse fixtures come first), so that two renders of a shot are
+    # byte-identical
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+        yield
+
+
 @pytest.fixture(scope="module")
 def client(cluster):
     with distributed.Client(cluster) as c:
