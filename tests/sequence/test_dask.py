@@ -35,9 +35,8 @@ def cluster():
 
 @pytest.fixture(scope="module", autouse=True)
 def _reproducible():
-    # outputs record their render time unless SOURCE_DATE_EPOCH is set: set before the
-    # workers start (autouse fixtures come first), so that two renders of a shot are
-    # byte-identical
+    # outputs record their render time unless SOURCE_DATE_EPOCH is set (the frames' jobs
+    # carry it to the workers): set it so that two renders of a shot are byte-identical
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("SOURCE_DATE_EPOCH", "1700000000")
         yield

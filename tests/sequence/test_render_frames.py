@@ -75,7 +75,8 @@ def test_render_frames_writes_each_frame_with_its_number(shot, capsys):
         assert single.written == [path] and np.array_equal(_pixels(path)[0], pixels)
 
 
-def test_local_workers_give_bit_identical_files(shot):
+def test_local_workers_give_bit_identical_files(shot, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")  # else files record the render time
     g = Graph.load(shot())
     one = render_frames(g, FRAMES, workers=1)
     first = {p: _bytes(p) for p in one.written}

@@ -830,31 +830,30 @@ def _write_block(out, y0, y1, pixels) -> bool:
     return out.write_scanlines(y0, y1, 0, pixels)
 
 
-def _channel_bit_depths(path, fmt, channels, bit_depth, aov_bit_depth, data_channels,
-                        origin) -> list:
-    """The pixel type of each written channel (see :func:`write_image`)."""
+def _channel_bit_depths(fmt, channels, bit_depth, aov_bit_depth, data_channels, origin) -> list:
+    """The pixel type of each written channel (see :func:`write_image`): the first three are
+    colour, ``A`` alpha, a lone channel a mask (data)."""
     kept = dict(origin.formats) if origin is not None else {}
     per_channel = fmt.name == "OpenEXR"
 
     def own(name, allowed):
-        t = kept.get(name)
-        return t if t in allowed else None
+        depth = kept.get(name)
+        return depth if depth in allowed else None
 
-    colour_default = own("R", fmt.bit_depths) or fmt.bit_depths[0]
+    if len(channels) < 3:  # a mask: data, float unless asked
+        return [bit_depth or (own(channels[0], _EXR_CHANNEL_TYPES) if per_channel else None)
+                or ("float" if per_channel else fmt.bit_depths[0])]
+    colour = own(channels[0], fmt.bit_depths) or fmt.bit_depths[0]
     depths = []
-    for name in channels:
-        if name in ("R", "G", "B", "A") or len(channels) < 3:
-            if len(channels) < 3 and not bit_depth and per_channel:
-                depths.append(own(name, _EXR_CHANNEL_TYPES) or "float")  # a mask is data
-                continue
-            depth = bit_depth or (own(name, fmt.bit_depths) if per_channel else None) \
-                or colour_default
-        elif not per_channel:
-            depth = bit_depth or colour_default
+    for i, name in enumerate(channels):
+        if i < 3 or name == "A":
+            depth = bit_depth or (own(name, fmt.bit_depths) if per_channel else None) or colour
+        elif not per_channel:  # one pixel type for the whole file
+            depth = bit_depth or colour
         elif is_data_channel(name, data_channels):
             depth = own(name, _EXR_CHANNEL_TYPES) or "float"
         else:
-            depth = aov_bit_depth or own(name, fmt.bit_depths) or bit_depth or colour_default
+            depth = aov_bit_depth or own(name, fmt.bit_depths) or bit_depth or colour
         depths.append(depth)
     return depths
 
@@ -945,8 +944,8 @@ class StripWriter:
         mask = len(self.in_channels) < 3
         source = source_colorspace or (_data_space(ctx) if mask else ctx.working_space)
         self._encoder = _Encoder(ctx, self.format, self.in_channels, None)
-        self.bit_depths = _channel_bit_depths(self.path, self.format, self._encoder.channels,
-                                              bit_depth, aov_bit_depth, data_channels, origin)
+        self.bit_depths = _channel_bit_depths(self.format, self._encoder.channels, bit_depth,
+                                              aov_bit_depth, data_channels, origin)
         self.bit_depth = self.bit_depths[0]
         if mask:
             self.colorspace = _data_space(ctx)

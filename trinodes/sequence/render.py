@@ -21,7 +21,9 @@ Public API: :class:`FrameJob`, :class:`FrameOutcome`, :class:`ShotResult`, :clas
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 import time
 from dataclasses import dataclass, field, replace
 
@@ -44,6 +46,7 @@ class FrameJob:
     disk_cache: str | None = None
     threads: int | None = None  # kernel thread budget in the process that renders it
     options: tuple = ()  # further Graph.render options, sorted (name, value) pairs: quality...
+    source_date_epoch: str | None = None  # the submitting host's $SOURCE_DATE_EPOCH
 
 
 @dataclass
@@ -133,14 +136,33 @@ def render_frame(job: FrameJob) -> FrameOutcome:
     start = time.perf_counter()
     try:
         graph = frame_graph(_parsed(job.graph_json, job.source), job.frame)
-        result = graph.render(ocio=job.ocio, context_vars=dict(job.context_vars), frame=job.frame,
-                              disk_cache=job.disk_cache, **dict(job.options))
+        with _source_date_epoch(job.source_date_epoch):
+            result = graph.render(ocio=job.ocio, context_vars=dict(job.context_vars),
+                                  frame=job.frame, disk_cache=job.disk_cache, **dict(job.options))
     except TrinodesError as exc:
         return FrameOutcome(job.frame, error=str(exc).splitlines()[0],
                             seconds=time.perf_counter() - start)
     return FrameOutcome(job.frame, list(result.written), list(result.warnings),
                         len(result.evaluated), len(result.keys), len(result.up_to_date),
                         time.perf_counter() - start, dict(result.timings))
+
+
+@contextlib.contextmanager
+def _source_date_epoch(value):
+    """``$SOURCE_DATE_EPOCH`` as the submitting host had it, while a frame renders (a kept
+    worker process started with another environment); nothing changes when it was unset."""
+    if value is None:
+        yield
+        return
+    before = os.environ.get("SOURCE_DATE_EPOCH")
+    os.environ["SOURCE_DATE_EPOCH"] = value
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("SOURCE_DATE_EPOCH", None)
+        else:
+            os.environ["SOURCE_DATE_EPOCH"] = before
 
 
 @dataclass
@@ -154,6 +176,7 @@ class ShotPlan:
     context_vars: tuple
     disk_cache: str | None = None
     options: tuple = ()
+    source_date_epoch: str | None = None
 
     @classmethod
     def make(cls, graph, frames, ocio=None, context_vars=None, disk_cache=None,
@@ -182,11 +205,11 @@ class ShotPlan:
         return cls(graph.to_json(), source, frames, color.config_name,
                    tuple(sorted((context_vars or {}).items())),
                    os.path.abspath(disk_cache) if disk_cache else None,
-                   tuple(sorted((options or {}).items())))
+                   tuple(sorted((options or {}).items())), os.environ.get("SOURCE_DATE_EPOCH"))
 
     def job(self, frame: int, threads: int | None = None) -> FrameJob:
         return FrameJob(self.graph_json, self.source, frame, self.ocio, self.context_vars,
-                        self.disk_cache, threads, self.options)
+                        self.disk_cache, threads, self.options, self.source_date_epoch)
 
     def jobs(self, threads: int | None = None) -> list:
         return [self.job(f, threads) for f in self.frames]
