@@ -84,7 +84,8 @@ from trinodes.color.atomic import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
 from trinodes.color.image import Image, Mask, Origin
 from trinodes.color.integrity import truncation
-from trinodes.color.nonfinite import POLICIES, fix_nonfinite, keep_nonfinite, nonfinite_pixels
+from trinodes.color.nonfinite import (POLICIES, fix_nonfinite, has_nonfinite, keep_nonfinite,
+                                      nonfinite_pixels)
 from trinodes.errors import ColorError, ImageIOError
 
 __all__ = [
@@ -385,8 +386,9 @@ class _Decoder:
     def decode(self, raw) -> np.ndarray:
         px = np.ascontiguousarray(raw[..., list(self.layout.source)], dtype=np.float32)
         colour = px[..., :self.colour]
-        bad = nonfinite_pixels(colour)
-        count = int(bad.sum())
+        # the whole (contiguous) array is quick to scan; the colour channels only if it has any
+        bad = nonfinite_pixels(colour) if has_nonfinite(px) else None
+        count = 0 if bad is None else int(np.count_nonzero(bad))
         if count:
             self.nonfinite_count += count
             if self.nonfinite == "error":
@@ -394,8 +396,7 @@ class _Decoder:
                                    "(nonfinite: error)")
             if self.nonfinite == "black":
                 px[..., :self.colour] = fix_nonfinite(colour)
-                bad[...] = False
-        stored = px[bad] if bad.any() else None
+        stored = px[bad] if count and self.nonfinite == "keep" else None
         a = None if self.layout.alpha is None else px[..., self.layout.alpha]
         if self.unassociated:
             rgb = px[..., :3] if self.src == self.dst else self.ctx.convert(px[..., :3],
