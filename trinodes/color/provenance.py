@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 
 import OpenImageIO as oiio
 import PyOpenColorIO as ocio
 
-from trinodes import __version__
 from trinodes.color.config import config_variables
 
 __all__ = ["describe_color", "provenance", "render_time"]
@@ -52,6 +52,12 @@ def _variables(color) -> dict:
     found = config_variables(color.config)
     found.update(color.context_vars)
     return dict(sorted(found.items()))
+
+
+def _version() -> str:
+    # the package is imported before any of its modules; importing it here would make a cycle
+    # (trinodes -> engine -> nodes -> this module)
+    return sys.modules["trinodes"].__version__
 
 
 def describe_color(color) -> dict:
@@ -78,14 +84,14 @@ def provenance(color, graph=None, frame=None, env=os.environ) -> dict:
     """
     described = describe_color(color)
     record = {
-        "Software": f"trinodes {__version__}",
+        "Software": f"trinodes {_version()}",
         "DateTime": render_time(env),
         "trinodes:config": described["config"],
         "trinodes:configName": described["name"],
         "trinodes:configCacheID": described["cache_id"],
         "trinodes:workingSpace": described["working_space"],
         "trinodes:context": json.dumps(described["context"], sort_keys=True),
-        "trinodes:version": __version__,
+        "trinodes:version": _version(),
         "trinodes:ocioVersion": ocio.__version__,
         "trinodes:oiioVersion": oiio.__version__,
         "trinodes:graph": json.dumps(graph) if graph is not None else "",
