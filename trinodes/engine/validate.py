@@ -10,24 +10,25 @@ exist are reported by :func:`missing_file_issues` (the command line checks them 
 render; a shot render leaves them to each frame, which may be skipped).
 
 Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`render_nodes`,
-:func:`color_context_for`, :func:`build_dag`.
+:func:`color_context_for`, :func:`build_dag`, :func:`node_classes`.
 """
 
 from __future__ import annotations
 
-import difflib
 import os
 
 import networkx as nx
 
 from ..errors import ColorError, Issue, TrinodesError
+from ..names import did_you_mean
 from . import registry
-from .graph import parse_ref
 from .kinds import accepts
+from .node import RenderContext
 from .params import FilePath
+from .refs import parse_ref
 
 __all__ = ["validate_graph", "missing_file_issues", "render_nodes", "color_context_for",
-           "build_dag"]
+           "build_dag", "node_classes"]
 
 
 class _CheckContext:
@@ -39,21 +40,24 @@ class _CheckContext:
 
 
 def color_context_for(graph, ocio=None, context_vars=None):
-    """Resolve the graph's OCIO config and working space (``--ocio`` > graph > ``$OCIO`` > pinned)."""
-    from ..color.config import ColorContext, resolve_config
+    """Resolve the graph's OCIO config and working space (``--ocio`` > ``$OCIO`` > graph > pinned)."""
+    from ..color.config import ColorContext, config_override_note, resolve_config
 
     graph_cfg = graph.color.get("config")
     if graph_cfg and "://" not in graph_cfg and not os.path.isabs(graph_cfg):
         graph_cfg = os.path.join(graph.base_dir, graph_cfg)
     config, name = resolve_config(cli=ocio, graph=graph_cfg)
+    note = config_override_note(cli=ocio, graph=graph_cfg)
     variables = dict(graph.color.get("context", {}))
     variables.update(context_vars or {})
     working = graph.color.get("working_space", "scene_linear")
-    return ColorContext(config, name, working_space=working, context_vars=variables)
+    return ColorContext(config, name, working_space=working, context_vars=variables,
+                        notes=[note] if note else [])
 
 
-def validate_graph(graph, ocio=None, context_vars=None):
-    """Return ``(issues, color_context)``; the context is ``None`` when the config failed."""
+def validate_graph(graph, ocio=None, context_vars=None, dag=None):
+    """Return ``(issues, color_context)``; the context is ``None`` when the config failed.
+    ``dag``: the graph's :func:`build_dag`, when the caller has it (a render's plan)."""
     issues = []
     try:
         color = color_context_for(graph, ocio=ocio, context_vars=context_vars)
@@ -70,34 +74,42 @@ def validate_graph(graph, ocio=None, context_vars=None):
         issues.append(Issue("/color/working_space", f"{color.working_space!r} is not a "
                             "scene-linear colour space; the working space must be linear"))
     ctx = _CheckContext(color, graph.base_dir)
+    classes = node_classes(graph)
     for name, nd in graph.nodes.items():
-        issues += _node_issues(graph, name, nd, ctx)
-    issues += _cycle_issues(graph)
-    issues += _file_clash_issues(graph)
+        issues += _node_issues(graph, name, nd, ctx, classes)
+    issues += _cycle_issues(build_dag(graph) if dag is None else dag)
+    issues += _file_clash_issues(graph, classes)
     return issues, color
 
 
 # -- files -----------------------------------------------------------------------------------------
 
-def _file_params(graph, names=None):
+def node_classes(graph) -> dict:
+    """``{node: class}`` of the graph's nodes (``None`` for an unknown op): one registry look-up
+    a node."""
+    return {name: registry.get(nd.op) for name, nd in graph.nodes.items()}
+
+
+def _file_params(graph, classes, names=None):
     """``(node, where, param, value, path)`` of every file path set on a known node of the graph
     (or of the nodes ``names``)."""
     for name, nd in graph.nodes.items():
-        cls = registry.get(nd.op)
+        cls = classes[name]
         if cls is None or (names is not None and name not in names):
             continue
+        params = cls.resolve(nd.params)
         for param in cls.all_params():
-            value = nd.params.get(param.name, param.default)
+            value = params[param.name]
             if isinstance(param, FilePath) and isinstance(value, str) and value:
                 path = value if os.path.isabs(value) else os.path.join(graph.base_dir, value)
                 yield name, f"/nodes/{name}/params/{param.name}", param, value, \
                     os.path.normcase(os.path.normpath(path))
 
 
-def _file_clash_issues(graph) -> list:
-    reads = {path: name for name, _, p, _, path in _file_params(graph) if p.must_exist}
+def _file_clash_issues(graph, classes) -> list:
+    reads = {path: name for name, _, p, _, path in _file_params(graph, classes) if p.must_exist}
     writes, issues = {}, []
-    for name, where, param, value, path in _file_params(graph):
+    for name, where, param, value, path in _file_params(graph, classes):
         if not param.output:
             continue
         if path in writes:
@@ -120,48 +132,68 @@ def render_nodes(graph, targets=None) -> set:
     return set(targets).union(*(nx.ancestors(dag, t) for t in targets))
 
 
-def missing_file_issues(graph, names=None) -> list:
+def _is_pattern(value: str) -> bool:
+    return any(c in value for c in "#@%$")
+
+
+def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None) -> list:
     """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
-    structure and CDL files), that do not exist, or that their node's
-    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable (an image whose header does
-    not read). Paths holding a frame pattern or a variable (``#``, ``@``, ``%``, ``$``) are left
-    to the render, which resolves them."""
-    issues, missing = [], set()
-    for name, where, param, value, path in _file_params(graph, names):
-        if param.must_exist and not any(c in value for c in "#@%$") \
-                and not os.path.isfile(path):
+    structure and CDL files), that do not exist, whose header does not read (the node's
+    :meth:`~trinodes.engine.node.Node.probe`), or that its
+    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
+    pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
+    them. ``probe(name)``: the node's header (a render's :meth:`Plan.header
+    <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe.
+    ``classes``: the graph's :func:`node_classes`, when the caller has them."""
+    classes = node_classes(graph) if classes is None else classes
+    issues, missing, probed = [], set(), {}
+    for name, where, param, value, path in _file_params(graph, classes, names):
+        if not param.must_exist:
+            continue
+        if _is_pattern(value):
+            probed[name] = None                     # left to each frame's render
+        elif not os.path.isfile(path):
             issues.append(Issue(where, f"file '{value}' not found"
                                 + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
             missing.add(name)
+        else:
+            probed.setdefault(name, where)
+    for name, where in probed.items():
+        if where is None or name in missing:
+            continue
+        try:
+            (probe or _own_probe(graph, classes, frame))(name)
+        except TrinodesError as exc:
+            issues.append(Issue(where, str(exc)))
     for name, nd in graph.nodes.items():
-        cls = registry.get(nd.op)
+        cls = classes[name]
         if cls is not None and name not in missing and (names is None or name in names):
-            issues += cls().check_files(_resolved_params(cls, nd), f"/nodes/{name}",
+            issues += cls().check_files(cls.resolve(nd.params).values, f"/nodes/{name}",
                                         graph.base_dir)
     return issues
 
 
-def _node_issues(graph, name, nd, ctx) -> list:
+def _own_probe(graph, classes, frame):
+    def probe(name):
+        nd, cls = graph.nodes[name], classes[name]
+        ctx = RenderContext(None, graph.base_dir, name, frame, graph=graph)
+        return cls().probe(cls.resolve(nd.params), ctx)
+    return probe
+
+
+def _node_issues(graph, name, nd, ctx, classes) -> list:
     where = f"/nodes/{name}"
-    cls = registry.get(nd.op)
+    cls = classes[name]
     if cls is None:
-        close = registry.suggest(nd.op)
-        hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
-        return [Issue(f"{where}/op", f"unknown op {nd.op!r}{hint}")]
+        return [registry.lookup(nd.op, f"{where}/op")]       # the issue, with close matches
     issues = _param_issues(cls, nd, where, ctx)
-    issues += _input_issues(graph, cls, nd, where)
+    issues += _input_issues(graph, cls, nd, where, classes)
     if not issues:
         try:
-            issues += cls().check(_resolved_params(cls, nd), where, ctx)
+            issues += cls().check(cls.resolve(nd.params).values, where, ctx)
         except TrinodesError as exc:  # anything else is a bug in the node: let it surface
             issues.append(Issue(where, str(exc)))
     return issues
-
-
-def _resolved_params(cls, nd) -> dict:
-    values = {p.name: p.default for p in cls.all_params()}
-    values.update(nd.params)
-    return values
 
 
 def _param_issues(cls, nd, where, ctx) -> list:
@@ -170,8 +202,7 @@ def _param_issues(cls, nd, where, ctx) -> list:
     for key, value in nd.params.items():
         param = declared.get(key)
         if param is None:
-            close = difflib.get_close_matches(key, list(declared), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(key, declared)
             issues.append(Issue(f"{where}/params/{key}", f"unknown parameter of {cls.op!r}{hint}"))
         else:
             issues += param.check(value, f"{where}/params/{key}", ctx)
@@ -181,7 +212,7 @@ def _param_issues(cls, nd, where, ctx) -> list:
     return issues
 
 
-def _input_issues(graph, cls, nd, where) -> list:
+def _input_issues(graph, cls, nd, where, classes) -> list:
     issues = []
     for port, ref in nd.inputs.items():
         spec = cls.input(port)
@@ -190,20 +221,18 @@ def _input_issues(graph, cls, nd, where) -> list:
             ports = ", ".join(p.name for p in cls.all_inputs()) or "none"
             issues.append(Issue(loc, f"{cls.op!r} has no input {port!r} (inputs: {ports})"))
             continue
-        issues += _ref_issues(graph, ref, spec, loc)
+        issues += _ref_issues(graph, ref, spec, loc, classes)
     for spec in cls.all_inputs():
         if not spec.optional and spec.name not in nd.inputs:
             issues.append(Issue(f"{where}/inputs/{spec.name}", f"missing required input ({spec.kind})"))
     return issues
 
 
-def _ref_issues(graph, ref, spec, loc) -> list:
+def _ref_issues(graph, ref, spec, loc, classes) -> list:
     src, port = parse_ref(ref)
     if src not in graph.nodes:
-        close = difflib.get_close_matches(src, list(graph.nodes), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        return [Issue(loc, f"no node named {src!r}{hint}")]
-    src_cls = registry.get(graph.nodes[src].op)
+        return [Issue(loc, f"no node named {src!r}{did_you_mean(src, graph.nodes)}")]
+    src_cls = classes[src]
     if src_cls is None:
         return []  # reported at the source node
     out = src_cls.outputs[0] if port is None and src_cls.outputs else src_cls.output(port)
@@ -231,8 +260,7 @@ def build_dag(graph) -> nx.DiGraph:
     return dag
 
 
-def _cycle_issues(graph) -> list:
-    dag = build_dag(graph)
+def _cycle_issues(dag) -> list:
     try:
         cycle = nx.find_cycle(dag)
     except nx.NetworkXNoCycle:
