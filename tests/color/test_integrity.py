@@ -82,10 +82,15 @@ def test_truncated_jpeg_streamed_is_refused(tmp_path):
     from trinodes.color.io import StripReader
     from trinodes.errors import ImageIOError
 
+    from trinodes.color.io import read_image
+
     _, cut = _truncated(tmp_path, "jpg")
+    ctx = ColorContext.from_sources(env={})
     with pytest.raises(ImageIOError, match=r"cut\.jpg: cannot read pixels: .*Premature end"):
-        with StripReader(cut, ColorContext.from_sources(env={}), rows=8) as reader:
+        with StripReader(cut, ctx, rows=8) as reader:
             list(reader)
+    with pytest.raises(ImageIOError, match=r"cut\.jpg: cannot read pixels: .*Premature end"):
+        read_image(cut, ctx)
 
 
 def test_exr_tail_cut_inside_last_chunk(tmp_path):
@@ -136,5 +141,6 @@ def test_multi_part_exr(tmp_path):
 def test_fit_refuses_a_truncated_jpeg(tmp_path, capsys):
     _, cut = _truncated(tmp_path, "jpg")
     assert main(["fit", str(cut), "-o", str(tmp_path / "s.json")]) == 2
-    assert "Premature end of JPEG file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "cut.jpg" in err and ("truncated JPEG" in err or "Premature end" in err)
     assert not (tmp_path / "s.json").exists()
