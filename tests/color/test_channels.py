@@ -159,3 +159,16 @@ def test_unknown_types_get_format_defaults(tmp_path, ctx):
     assert _types(spec) == ["half", "half", "half", "float", "half"]
     write_image(read_image(tmp_path / "new.exr", ctx), tmp_path / "copy.tif", ctx)
     assert _parts(tmp_path / "copy.tif")[0][0].format == oiio.UINT16  # half is no TIFF default
+
+
+def test_other_parts_a_format_cannot_hold_are_reported(tmp_path):
+    _mixed_exr(tmp_path / "plate.exr")
+    g = Graph(path=str(tmp_path / "g.json"))
+    g.add("src", "read", path="plate.exr")
+    g.add("out", "write", inputs={"image": "src"}, path="out.tif")
+    result = g.render()
+    assert [w for w in result.warnings if "holds one part" in w] == [
+        f"/nodes/out: {tmp_path / 'out.tif'}: TIFF holds one part: the other 1 of "
+        f"{tmp_path / 'plate.exr'} are not written (other_parts: drop says so quietly)"]
+    g.nodes["out"].params["other_parts"] = "drop"
+    assert not [w for w in g.render().warnings if "holds one part" in w]

@@ -914,6 +914,9 @@ class StripWriter:
     origin
         The :class:`~trinodes.color.image.Origin` of the strips: channel types to keep, the
         other parts to copy.
+    warn
+        Called with a warning's text (other parts a format cannot hold); default: a Python
+        :class:`ImageWarning`.
 
     Examples
     --------
@@ -930,7 +933,7 @@ class StripWriter:
     def __init__(self, path, ctx, width, height, channels=("R", "G", "B"), colorspace=None,
                  bit_depth=None, compression=None, metadata=None, data_window=None,
                  display_window=None, source_colorspace=None, aov_bit_depth=None,
-                 data_channels=(), origin=None, other_parts="keep"):
+                 data_channels=(), origin=None, other_parts="keep", warn=None):
         self.path = os.fspath(path)
         self.format = _file_format(self.path)
         if bit_depth is not None:
@@ -957,6 +960,10 @@ class StripWriter:
         self.width, self.height = int(width), int(height)
         self._origin = origin
         self._others = _other_parts(self.path, origin, other_parts, self.format)
+        if other_parts == "keep" and origin is not None and origin.parts > 1 and not self._others:
+            (warn or _python_warning)(
+                f"{self.path}: {self.format.name} holds one part: the other {origin.parts - 1} "
+                f"of {origin.path} are not written (other_parts: drop says so quietly)")
         data_window = tuple(data_window or (0, 0, self.width, self.height))
         spec = self._spec(data_window, tuple(display_window or data_window), compression,
                           self._kept_metadata(ctx, metadata or {}))

@@ -200,7 +200,7 @@ class Write(Node):
                              self._metadata(ctx, first_strip), (x, y, width, height),
                              first_strip.display_window, first_strip.colorspace,
                              _depth(p.aov_bit_depth), tuple(p.data_channels),
-                             first_strip.origin, p.other_parts)
+                             first_strip.origin, p.other_parts, ctx.warn)
         return _Recorded(writer, ctx)
 
 
