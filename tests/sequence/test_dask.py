@@ -40,6 +40,15 @@ def cluster():
         yield c
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _reproducible():
+    # outputs record their render time unless SOURCE_DATE_EPOCH is set (the frames' jobs
+    # carry it to the workers): set it so that two renders of a shot are byte-identical
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+        yield
+
+
 @pytest.fixture(scope="module")
 def client(cluster):
     with distributed.Client(cluster) as c:
