@@ -57,7 +57,8 @@ def test_log_level_flags_exclude_each_other(warned, capsys):
 def test_validate_at_debug_prints_the_colour_set_up(warned, capsys):
     assert main(["validate", str(warned), "--verbose"]) == 0
     captured = capsys.readouterr()
-    assert f"colour: config {PINNED}; working space ACEScg" in captured.err
+    assert f"colour: config {PINNED} (" in captured.err
+    assert "; working space ACEScg; context none\n" in captured.err
     assert "valid (2 nodes)" in captured.out
 
 

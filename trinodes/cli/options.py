@@ -23,7 +23,9 @@ import os
 import sys
 
 from ..color.config import ColorContext
+from ..color.provenance import describe_color
 from ..engine.graph import Graph, parse_set
+from ..engine.variables import expand_variables
 from ..errors import ImageIOError, Issue, ValidationError
 from ..progress import LOG_LEVELS, Log
 
@@ -119,7 +121,8 @@ def log_streams(level: str):
 
 
 def colour_setup(color) -> str:
-    """The colour set-up of a render in one line (printed at ``--log-level debug``).
+    """The colour set-up of a render in one line (printed at ``--log-level debug``): the config
+    (URI or path, its name and cache id), the working space and the context variables.
 
     Examples
     --------
@@ -127,8 +130,10 @@ def colour_setup(color) -> str:
     >>> colour_setup(ColorContext.from_sources(context_vars={"SHOT": "sh010"}))[:14]
     'colour: config'
     """
-    context = ", ".join(f"{k}={v}" for k, v in sorted(color.context_vars.items())) or "none"
-    return (f"colour: config {color.config_name}; working space {color.working_space}; "
+    described = describe_color(color)
+    context = ", ".join(f"{k}={v}" for k, v in described["context"].items()) or "none"
+    return (f"colour: config {described['config']} ({described['name']}, cache id "
+            f"{described['cache_id']}); working space {described['working_space']}; "
             f"context {context}")
 
 
@@ -158,10 +163,12 @@ def context_vars(args) -> dict:
 
 
 def load_graph(args):
-    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied."""
+    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied and
+    ``${NAME}`` expanded (:mod:`trinodes.engine.variables`)."""
     graph = Graph.load(args.graph)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
-    return graph.with_overrides(overrides) if overrides else graph
+    graph = graph.with_overrides(overrides) if overrides else graph
+    return expand_variables(graph, context_vars(args))
 
 
 # -- the picture commands ----------------------------------------------------------------------

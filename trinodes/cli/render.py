@@ -29,6 +29,7 @@ import time
 
 from .. import __version__
 from ..bake import MAX_SIZE
+from ..color.provenance import describe_color
 from ..engine import registry
 from ..engine.fuse import QUALITIES
 from ..engine.params import FilePath
@@ -187,14 +188,16 @@ def render_summary(args, color, outputs, frames=None, warnings=(), timings=None,
     timings are summed over its frames); ``up_to_date``: outputs skipped as still current
     (``--cache``). ``color`` is the render's :class:`~trinodes.color.config.ColorContext`.
     """
+    described = describe_color(color)
     return {
         "trinodes_render": SUMMARY_VERSION,
         "trinodes_version": __version__,
         "graph": os.path.abspath(args.graph),
         "overrides": list(getattr(args, "set", None) or []),
-        "config": color.config_name,
-        "working_space": color.working_space,
-        "context": dict(sorted(color.context_vars.items())),
+        "config": described["config"],
+        "config_name": described["name"],
+        "working_space": described["working_space"],
+        "context": described["context"],
         "quality": args.quality,
         "cache": os.path.abspath(args.cache) if args.cache else None,
         "dry_run": bool(dry_run),

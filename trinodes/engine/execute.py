@@ -190,6 +190,8 @@ class Executor:
                 consumers[src] -= 1
                 if consumers[src] == 0 and src not in kept:
                     values.pop(src, None)  # free what no later node needs
+        for name in sorted(virtual):  # a streamed reader warns once its strips have been read
+            self.note(plan.run(name))
         result.streamed = sorted(virtual)
         result.fused = sorted(fused_inner)
         result.baked = sorted(n for g in self.fused.values() if is_baked(plan, g) for n in g)
