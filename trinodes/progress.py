@@ -5,7 +5,7 @@ Render progress on the terminal
 A progress bar on stderr while a render runs, when stderr is a terminal; otherwise a single
 summary line at the end; nothing when quiet.
 
-Public API: :class:`Progress`.
+Public API: :class:`Progress`, :func:`compiling_notice`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,33 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "compiling_notice", "COMPILING"]
+
+#: What :func:`compiling_notice` prints.
+COMPILING = "compiling kernels for this machine, first run only"
+
+_noticed = False
+
+
+def compiling_notice(stream=None) -> None:
+    """Say once per process, on stderr, that kernels are being compiled (called by the kernels).
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> compiling_notice(out)
+    >>> compiling_notice(out)
+    >>> out.getvalue().count(COMPILING) <= 1
+    True
+    """
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    stream = stream or sys.stderr
+    stream.write(COMPILING + "\n")
+    stream.flush()
 
 
 class Progress:

@@ -56,13 +56,13 @@ import math
 import numbers
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trinodes.errors import StructureError
 from trinodes.method.distance import triangle_distance
 from trinodes.method.frame import AXIS_EPS
-from trinodes.method.recolor import (BLOCK, CHUNK, F32, JIT, F0, F1, as_pixels, const_tuple,
-                                     frame_consts, n_chunks)
+from trinodes.method._kernels import (BLOCK, F32, JIT, F0, F1, as_pixels, block_kernel,
+                                      const_tuple, frame_consts)
 
 __all__ = [
     "structural_filter",
@@ -284,8 +284,9 @@ def _nearest_store(px, out, n, st, dx, dy, dz):
     out[3 * n + 2] = px[3 * n + 2] + G * (Pz - dz)
 
 
+@block_kernel()
 @njit(**JIT)
-def _nearest_fused(px, out, fs, L, tc, g):
+def _nearest4_kernel(px, out, scratch, fs, L, tc, g):
     """Nearest mode on one block of up to four triangles (tuples ``tc``, ``g``), state in registers.
 
     The four triangles are written out as calls (inlined by numba, so there is no loop for LLVM
@@ -318,19 +319,16 @@ def _nearest_group(px, src, dst, fs, L, tc, g):
         dst[5 * n], dst[5 * n + 1], dst[5 * n + 2], dst[5 * n + 3], dst[5 * n + 4] = st
 
 
+@block_kernel(scratch=10 * BLOCK)
 @njit(**JIT)
-def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, S):
-    """Nearest mode on one block: one group of four triangles (fused), or two.
+def _nearest8_kernel(px, out, S, fs, L, tc0, g0, tc1, g1):
+    """Nearest mode on one block of five to eight triangles, two groups of four.
 
-    With two groups the state goes through ``S``, ``(2, 5 BLOCK)`` float32 scratch
-    (double-buffered: a select written back in place would become a masked store, slow on some
-    CPUs).
+    The state goes through ``S``, ``10 BLOCK`` float32 scratch (double-buffered: a select
+    written back in place would become a masked store, slow on some CPUs).
     """
-    if n_groups == 1:
-        _nearest_fused(px, out, fs, L, tc0, g0)
-        return
     m = px.shape[0] // 3
-    A, B = S[0], S[1]
+    A, B = S[:5 * BLOCK], S[5 * BLOCK:]
     for n in range(m):
         A[5 * n] = np.inf
         A[5 * n + 1] = F0
@@ -347,8 +345,9 @@ def _nearest_block(px, out, fs, L, tc0, g0, tc1, g1, n_groups, S):
                        px[3 * n + 2] - F32(fs[2]))
 
 
+@block_kernel()
 @njit(**JIT)
-def _nearest_block_any(px, out, fs, L, tc, g):
+def _nearest_kernel_any(px, out, scratch, fs, L, tc, g):
     """Nearest mode on one block, any number of triangles (arrays; a plain, scalar loop)."""
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
@@ -357,8 +356,9 @@ def _nearest_block_any(px, out, fs, L, tc, g):
         _nearest_store(px, out, n, st, dx, dy, dz)
 
 
+@block_kernel()
 @njit(**JIT)
-def _soft_block(px, out, fs, L, tc, g, inv_s2):
+def _soft_kernel(px, out, scratch, fs, L, tc, g, inv_s2):
     """Soft mode on one block, float64, weights normalised online (``exp`` is a libm call)."""
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz = _coords64(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
@@ -382,38 +382,6 @@ def _soft_block(px, out, fs, L, tc, g, inv_s2):
         out[3 * n + 2] = px[3 * n + 2] + Az * inv
 
 
-@njit(parallel=True, **JIT)
-def _nearest_kernel(px, out, fs, L, tc0, g0, tc1, g1, n_groups, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        S = np.empty((2, 5 * BLOCK), dtype=np.float32)
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _nearest_block(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc0, g0, tc1, g1,
-                           n_groups, S)
-
-
-@njit(parallel=True, **JIT)
-def _nearest_kernel_any(px, out, fs, L, tc, g, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _nearest_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g)
-
-
-@njit(parallel=True, **JIT)
-def _soft_kernel(px, out, fs, L, tc, g, inv_s2, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _soft_block(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, L, tc, g, inv_s2)
-
-
 @njit(**JIT)
 def _closest_kernel(px, fs, L, tc, P, d):
     """``P[j, n]`` (RGB) and ``d[j, n]`` for every triangle ``j`` and point ``n`` (float64).
@@ -432,24 +400,15 @@ def _closest_kernel(px, fs, L, tc, P, d):
             d[j, n] = math.sqrt(d2)
 
 
+@block_kernel(out_width=1)
 @njit(**JIT)
-def _index_block(px, idx, fs, L, tc, g):
+def _index_kernel(px, idx, scratch, fs, L, tc, g):
     """Nearest triangle of every pixel of a block (``g[j] = j``; any ``k``, arrays)."""
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
         for j in range(len(g)):
             st = _nearer(st, X, Y, h, fs, L, tc, g, j, rr)
         idx[n] = np.int32(st[4])
-
-
-@njit(parallel=True, **JIT)
-def _index_kernel(px, idx, fs, L, tc, g, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _index_block(px[3 * lo:3 * hi], idx[lo:hi], fs, L, tc, g)
 
 
 #: Triangles the SIMD nearest kernel handles, in groups of four (padded); more use a scalar loop.
@@ -460,10 +419,10 @@ UNROLL = 8
 def _nearest_args(structure, g):
     """``(kernel, extra args)`` for the nearest mode.
 
-    Up to :data:`UNROLL` triangles: the tables padded to 8 with copies of triangle 0 (which never
-    win: a tie goes to the lowest index), as two groups of four (tuples: parallel kernels take
-    no nested tuples), and the number of groups to use. More: the flat arrays for the generic
-    kernel.
+    Up to :data:`UNROLL` triangles: the tables padded with copies of triangle 0 (which never
+    win: a tie goes to the lowest index) to one group of four (``k <= 4``, the fused kernel) or
+    two (tuples: parallel kernels take no nested tuples); each kernel is compiled only when a
+    structure needs it. More: the flat arrays for the generic kernel.
     """
     tc = _triangle_consts(structure)
     k = structure.k
@@ -472,8 +431,10 @@ def _nearest_args(structure, g):
     pad = UNROLL - k
     tc = np.concatenate([tc, np.tile(tc[:_TC], pad)])
     g = np.concatenate([g, np.full(pad, g[0])])
-    return _nearest_kernel, (const_tuple(tc[:4 * _TC]), const_tuple(g[:4]),
-                             const_tuple(tc[4 * _TC:]), const_tuple(g[4:]), (k + 3) // 4)
+    if k <= 4:
+        return _nearest4_kernel, (const_tuple(tc[:4 * _TC]), const_tuple(g[:4]))
+    return _nearest8_kernel, (const_tuple(tc[:4 * _TC]), const_tuple(g[:4]),
+                              const_tuple(tc[4 * _TC:]), const_tuple(g[4:]))
 
 
 def closest_on_triangles(points, structure):
@@ -536,8 +497,7 @@ def nearest_index(points, structure) -> np.ndarray:
     if px.shape[0]:
         fr = structure.frame
         _index_kernel(px.reshape(-1), idx, frame_consts(fr), F32(fr.L),
-                      _triangle_consts(structure), np.arange(structure.k, dtype=np.float64),
-                      *n_chunks(px.shape[0]))
+                      _triangle_consts(structure), np.arange(structure.k, dtype=np.float64))
     return idx.reshape(shape[:-1])
 
 
@@ -587,8 +547,7 @@ def _nearest(px, structure, f, sigma):
     if px.shape[0]:
         fr = structure.frame
         kernel, args = _nearest_args(structure, 1.0 - f)
-        kernel(px.reshape(-1), out.reshape(-1), const_tuple(frame_consts(fr)), F32(fr.L), *args,
-               *n_chunks(px.shape[0]))
+        kernel(px.reshape(-1), out.reshape(-1), const_tuple(frame_consts(fr)), F32(fr.L), *args)
     return out
 
 
@@ -597,8 +556,7 @@ def _soft(px, structure, f, sigma):
     if px.shape[0]:
         fr = structure.frame
         _soft_kernel(px.reshape(-1), out.reshape(-1), frame_consts(fr), fr.L,
-                     _triangle_consts(structure), 1.0 - f, 1.0 / sigma ** 2,
-                     *n_chunks(px.shape[0]))
+                     _triangle_consts(structure), 1.0 - f, 1.0 / sigma ** 2)
     return out
 
 

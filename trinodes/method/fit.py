@@ -5,8 +5,8 @@ Fitting a structure to an image
 The paper's "Structure Setup" as fixed by METHOD.md, "Fitting": a k-means on triangles that only
 turns each coloured vertex about the illuminant axis.
 
-Public API: :func:`fit_structure`, :func:`color_histogram`, :data:`EXTENT_RULE`,
-:data:`DEFAULT_BINS`.
+Public API: :func:`fit_structure`, :data:`EXTENT_RULE`; :func:`color_histogram` and
+:data:`DEFAULT_BINS` (from :mod:`trinodes.method.histogram`).
 
 Pipeline
 --------
@@ -58,14 +58,14 @@ from __future__ import annotations
 import hashlib
 import math
 
-import numba
 import numpy as np
-from numba import njit, prange
-from scipy.signal import find_peaks
 
 from trinodes.errors import StructureError
 from trinodes.method.distance import assign_accumulate
-from trinodes.method.frame import AXIS_EPS, Frame
+from trinodes.method.frame import AXIS_EPS
+from trinodes.method.histogram import (DEFAULT_BINS, _bin_shape, _flatten, _histogram_cloud,
+                                       _pixel_cloud, color_histogram)
+from trinodes.method.peaks import find_peaks
 from trinodes.method.structure import MIN_SEPARATION_DEG, Structure
 
 __all__ = ["fit_structure", "color_histogram", "EXTENT_RULE", "DEFAULT_BINS"]
@@ -86,168 +86,13 @@ _EXACT_ITERATIONS = 50  # undamped updates before damping may act without a dete
 _STALL = 2
 _MIN_STEP = 1.0 / 32
 _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32 rounding)
-_RANGE_SAMPLES = 1 << 21  # pixels sampled for the histogram's radius and height range
 _AUTO_K_MAX = 8
 _EXTENT_ROUNDS = 5
 _EXTENT_TOL = 1e-4  # relative to L
 
-#: Default detail of the binned fit's histogram: ``bins=n`` means ``n * 45 // 4`` hue cells and
-#: ``n // 2`` radius and height cells, so 64 gives ``(720, 32, 32)`` (hue cells of 0.5°).
-DEFAULT_BINS = 64
-
-_MAX_CELLS = 1 << 24
-_BALANCE_SAMPLES = 1 << 18  # pixels sampled to split the histogram's cells between threads
-
-_JIT = dict(cache=True, fastmath=False)
-
-
-# --------------------------------------------------------------------------------------------
-# numba kernels: per-pixel weights, data range, weighted colour histogram
-
-
-# Kernels take the frame as one flat float64 array ``fp`` (black, u, v, a, L) and never slice
-# arrays inside their parallel loops: each array view made there costs atomic reference counts.
-
-
-@njit(inline="always", **_JIT)
-def _cylinder(px, n, fp):
-    """``(x, y, r, h)`` of pixel ``n`` in the frame ``fp`` (``x, y`` along ``u, v``)."""
-    dx = float(px[n, 0]) - fp[0]
-    dy = float(px[n, 1]) - fp[1]
-    dz = float(px[n, 2]) - fp[2]
-    x = dx * fp[3] + dy * fp[4] + dz * fp[5]
-    y = dx * fp[6] + dy * fp[7] + dz * fp[8]
-    h = dx * fp[9] + dy * fp[10] + dz * fp[11]
-    return x, y, np.sqrt(x * x + y * y), h
-
-
-@njit(inline="always", **_JIT)
-def _fast_angle(x, y):
-    """``atan2(y, x) mod 2 pi`` within 0.22°, monotonic (octant reduction, quadratic atan)."""
-    ax, ay = abs(x), abs(y)
-    hi, lo = max(ax, ay), min(ax, ay)
-    if hi == 0.0:
-        return 0.0
-    z = lo / hi
-    t = z * (0.25 * np.pi + 0.273 * (1.0 - z))  # atan(z) on [0, 1], increasing
-    if ay > ax:
-        t = 0.5 * np.pi - t
-    if x < 0.0:
-        t = np.pi - t
-    if y < 0.0:
-        t = 2.0 * np.pi - t
-    return t
-
-
-@njit(inline="always", **_JIT)
-def _signed_sqrt(x):
-    return np.sqrt(x) if x >= 0.0 else -np.sqrt(-x)
-
-
-@njit(inline="always", **_JIT)
-def _weight(m, r, h, inv_rmin):
-    """``m * min(1, r / r_min)``; 0 for a non-finite pixel or mask (``inv_rmin=0``: no ramp).
-
-    A non-finite channel always makes ``r`` or ``h`` non-finite (the frame is orthonormal).
-    """
-    if not (np.isfinite(r) and np.isfinite(h) and np.isfinite(m)) or m <= 0.0:
-        return 0.0
-    return m if inv_rmin == 0.0 else m * min(1.0, r * inv_rmin)
-
-
-@njit(parallel=True, **_JIT)
-def _weights_kernel(px, mask, has_mask, fp, inv_rmin, out):
-    for n in prange(px.shape[0]):
-        _, _, r, h = _cylinder(px, n, fp)
-        out[n] = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
-
-
-@njit(parallel=True, **_JIT)
-def _range_kernel(px, mask, has_mask, fp, inv_rmin, nchunks, stride):
-    """Per-chunk largest ``r`` and range of ``h`` of every ``stride``-th pixel that weighs."""
-    n_px = (px.shape[0] + stride - 1) // stride
-    out = np.empty((nchunks, 3))  # r max, h min, h max
-    step = (n_px + nchunks - 1) // nchunks
-    for c in prange(nchunks):
-        r_hi, h_lo, h_hi = 0.0, np.inf, -np.inf
-        for m in range(c * step, min(n_px, (c + 1) * step)):
-            n = m * stride
-            _, _, r, h = _cylinder(px, n, fp)
-            if _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin) > 0.0:
-                r_hi = max(r_hi, r)
-                h_lo = min(h_lo, h)
-                h_hi = max(h_hi, h)
-        out[c, 0] = r_hi
-        out[c, 1] = h_lo
-        out[c, 2] = h_hi
-    return out
-
-
-@njit(inline="always", **_JIT)
-def _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid):
-    """``(cell, w)`` of pixel ``n`` in the grid (see :func:`_cell_kernel`); -1 if ``w <= 0``."""
-    x, y, r, h = _cylinder(px, n, fp)
-    w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
-    if w <= 0.0:
-        return -1, w
-    n_hue, n_r, n_h = int(grid[0]), int(grid[1]), int(grid[2])
-    i = min(int(_fast_angle(x, y) * (n_hue / (2.0 * np.pi))), n_hue - 1)
-    j = min(int(np.sqrt(r) * grid[3]), n_r - 1)
-    l = min(max(int((_signed_sqrt(h) - grid[4]) * grid[5]), 0), n_h - 1)
-    return (i * n_r + j) * n_h + l, w
-
-
-@njit(parallel=True, **_JIT)
-def _cell_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks, cid):
-    """Cell of every pixel into ``cid`` (-1: the pixel weighs nothing).
-
-    ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
-    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
-    """
-    n_px = px.shape[0]
-    step = (n_px + nchunks - 1) // nchunks
-    for c in prange(nchunks):
-        for n in range(c * step, min(n_px, (c + 1) * step)):
-            cid[n], _ = _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid)
-
-
-@njit(parallel=True, **_JIT)
-def _sum_kernel(px, mask, has_mask, fp, inv_rmin, cid, bounds, n_cells):
-    """``sum w c`` and ``sum w`` of every cell, in pixel order: the same for any ``bounds``.
-
-    Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so that the parts hold about as
-    many pixels of a sample) and scans every pixel in order, adding those of its cells; so each cell's sum is the
-    same sequence of floating-point additions as a serial pass, whatever the thread count.
-    """
-    acc = np.zeros((n_cells, 4))
-    for p in prange(bounds.shape[0] - 1):
-        lo, hi = bounds[p], bounds[p + 1]
-        for n in range(px.shape[0]):
-            cell = cid[n]
-            if cell >= lo and cell < hi:
-                _, _, r, h = _cylinder(px, n, fp)
-                w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
-                acc[cell, 0] += w * float(px[n, 0])
-                acc[cell, 1] += w * float(px[n, 1])
-                acc[cell, 2] += w * float(px[n, 2])
-                acc[cell, 3] += w
-    return acc
-
 
 # --------------------------------------------------------------------------------------------
 # inputs
-
-
-class _Cloud:
-    """Weighted colours the fit runs on: ``points`` (M, 3) and ``weights`` (M,) > 0."""
-
-    def __init__(self, points, weights):
-        self.points = points
-        self.weights = weights
-
-    @property
-    def total(self):
-        return float(self.weights.sum())
 
 
 def _has_chroma(cloud, frame):
@@ -256,127 +101,6 @@ def _has_chroma(cloud, frame):
         return False
     _, r, _ = frame.to_cylindrical(cloud.points)
     return bool(np.any(r > _GREY_EPS * frame.L))
-
-
-def _flatten(colors, weights):
-    """Pixels as a contiguous float32 ``(N, 3)`` array and the mask as float32 or None."""
-    px = np.asarray(colors)
-    if px.shape[-1:] != (3,) or px.ndim not in (2, 3):
-        raise StructureError(f"colors: expected an (N, 3) or (H, W, 3) array, got shape {px.shape}")
-    # float32 throughout (sums are float64): one compiled variant of every kernel
-    px = np.ascontiguousarray(px.reshape(-1, 3), dtype=np.float32)
-    if px.shape[0] == 0:
-        raise StructureError("colors: image is empty, nothing to fit")
-    if weights is None:
-        return px, None
-    mask = np.ascontiguousarray(np.asarray(weights, dtype=np.float32).reshape(-1))
-    if mask.shape[0] != px.shape[0]:
-        raise StructureError(f"weights: expected {px.shape[0]} values (one per pixel), "
-                             f"got {mask.shape[0]}")
-    return px, mask
-
-
-def _kernel_args(px, mask, frame, min_chroma):
-    r_min = min_chroma * frame.L
-    inv_rmin = 1.0 / r_min if r_min > 0 else 0.0
-    has_mask = mask is not None
-    mask = mask if has_mask else np.zeros(1, np.float32)
-    fp = np.concatenate([frame.black, frame.u, frame.v, frame.a, [frame.L]])
-    return px, mask, has_mask, fp, inv_rmin
-
-
-def _pixel_cloud(px, mask, frame, min_chroma):
-    """Every pixel that weighs something."""
-    args = _kernel_args(px, mask, frame, min_chroma)
-    w = np.empty(px.shape[0])
-    _weights_kernel(*args, w)
-    keep = np.flatnonzero(w > 0)
-    return _Cloud(px[keep], w[keep])
-
-
-def _bin_shape(bins):
-    """``(hue, radius, height)`` cell counts from an int ``n`` (see DEFAULT_BINS) or a 3-tuple."""
-    try:
-        if np.ndim(bins) == 0:
-            n = int(bins)
-            shape = np.array([n * 45 // 4, n // 2, n // 2], dtype=np.int64)
-        else:
-            shape = np.array([int(b) for b in bins], dtype=np.int64).reshape(3)
-    except (TypeError, ValueError):
-        raise StructureError(f"bins: expected an int or 3 ints, got {bins!r}") from None
-    if np.any(shape < 1):
-        raise StructureError(f"bins: expected positive cell counts, got {bins!r}")
-    if np.prod(shape) > _MAX_CELLS:
-        raise StructureError(f"bins: {bins!r} gives {int(np.prod(shape))} cells, "
-                             f"more than {_MAX_CELLS}")
-    return shape
-
-
-def _histogram_cloud(px, mask, frame, min_chroma, bins):
-    """Weighted mean colour and total weight of every occupied cell of a cylindrical grid."""
-    args = _kernel_args(px, mask, frame, min_chroma)
-    shape = _bin_shape(bins)
-    n_cells = int(np.prod(shape))
-    # the thread count only splits the work: no sum depends on it (see _sum_kernel)
-    nchunks = max(1, min(numba.get_num_threads(), px.shape[0]))
-    # the grid spans a sample of the pixels; the few outside fall in the edge cells
-    stride = max(1, px.shape[0] // _RANGE_SAMPLES)
-    rng = _range_kernel(*args, nchunks, stride)
-    if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
-        rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
-    r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
-    if not h_hi >= h_lo:
-        return _Cloud(np.zeros((0, 3)), np.zeros(0))
-    r_scale = shape[1] / math.sqrt(r_hi) if r_hi > 0 else 0.0
-    h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
-    h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
-    grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
-    cid = np.empty(px.shape[0], dtype=np.int32)
-    _cell_kernel(*args, grid, nchunks, cid)
-    sample = cid[::max(1, px.shape[0] // _BALANCE_SAMPLES)]
-    cum = np.cumsum(np.bincount(sample[sample >= 0], minlength=n_cells))
-    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, nchunks) / nchunks, side="right")
-    bounds = np.concatenate([[0], cuts, [n_cells]]).astype(np.int64)
-    acc = _sum_kernel(*args, cid, bounds, n_cells)
-    occupied = np.flatnonzero(acc[:, 3] > 0)
-    cells = acc[occupied]
-    means = np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32)
-    return _Cloud(means, cells[:, 3].copy())
-
-
-def color_histogram(colors, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), weights=None,
-                    min_chroma=0.02, bins=DEFAULT_BINS):
-    """The weighted colour histogram the binned fit runs on.
-
-    Parameters
-    ----------
-    colors : array_like, shape (N, 3) or (H, W, 3)
-        Linear RGB; non-finite pixels are ignored.
-    black, white
-        The illuminant axis (for the chroma weight).
-    weights : array_like, optional
-        Mask, one value per pixel.
-    min_chroma : float
-        ``r_min / L`` of the chroma weight ``min(1, r / r_min)``.
-    bins : int
-        Cells per channel over the range of the weighted pixels.
-
-    Returns
-    -------
-    means : ndarray of float32, shape (M, 3)
-        Weighted mean colour of each occupied cell.
-    weights : ndarray, shape (M,)
-        Total pixel weight of each cell.
-
-    Examples
-    --------
-    >>> means, w = color_histogram(np.array([[1, 0, 0], [1, 0, 0], [0, 0, 1]], np.float32))
-    >>> means.tolist(), w.tolist()
-    ([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], [2.0, 1.0])
-    """
-    px, mask = _flatten(colors, weights)
-    cloud = _histogram_cloud(px, mask, Frame.from_axis(black, white), min_chroma, bins)
-    return cloud.points, cloud.weights
 
 
 # --------------------------------------------------------------------------------------------
@@ -448,9 +172,9 @@ class _HueHistogram:
         """Peak angles and prominences, most prominent first (ties: lower angle first)."""
         n = _HUE_BINS
         tiled = np.tile(self.values, 3)  # circular peaks via the middle copy
-        idx, props = find_peaks(tiled, prominence=0.0)
+        idx, prom = find_peaks(tiled)
         middle = (idx >= n) & (idx < 2 * n)
-        idx, prom = idx[middle] - n, props["prominences"][middle]
+        idx, prom = idx[middle] - n, prom[middle]
         keep = prom >= _PEAK_PROMINENCE * prom.max(initial=0.0)
         idx, prom = idx[keep & (prom > 0)], prom[keep & (prom > 0)]
         order = np.lexsort((idx, -prom))

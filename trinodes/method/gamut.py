@@ -39,10 +39,10 @@ Guarantees and policy
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trinodes.method.frame import Frame
-from trinodes.method.recolor import BLOCK, CHUNK, F0, F1, F32, JIT, as_pixels, n_chunks
+from trinodes.method._kernels import BLOCK, F0, F1, F32, JIT, as_pixels, block_kernel
 
 __all__ = [
     "gamut_reproject",
@@ -140,37 +140,6 @@ _COND = 4.0
 
 
 @njit(**JIT)
-def _preserve_block(px, out, b, a, h_max, hi, flags):
-    """``preserve_hue`` on one block of flat float32 pixels.
-
-    A float32 pass (SIMD) does every pixel; the few whose result is ill-conditioned (the limiting
-    channel's ``c_k - g_k`` small while another's is not, e.g. near white, where float32 would be
-    off by 1e-4) are flagged and redone in float64. ``flags`` is uint8 scratch.
-    """
-    m = px.shape[0] // 3
-    b0, b1, b2, a0, a1, a2 = F32(b[0]), F32(b[1]), F32(b[2]), F32(a[0]), F32(a[1]), F32(a[2])
-    h32, hi32, cond = F32(h_max), F32(hi), F32(_COND)
-    for n in range(m):
-        c0 = px[3 * n]
-        c1 = px[3 * n + 1]
-        c2 = px[3 * n + 2]
-        m0, m1, m2, moved, D, e = _preserve_pixel(c0, c1, c2, b0, b1, b2, a0, a1, a2, h32,
-                                                  hi32, F0, F1, F32(1e-30))
-        out[3 * n] = m0 if moved else c0             # kept pixels are stored bit for bit
-        out[3 * n + 1] = m1 if moved else c1
-        out[3 * n + 2] = m2 if moved else c2
-        flags[n] = np.uint8(moved & (e > cond * D))    # (a conditional here stops SIMD)
-    for n in range(m):                               # rare, so the branch is predictable
-        if flags[n]:
-            m0, m1, m2, _, _, _ = _preserve_pixel(
-                np.float64(px[3 * n]), np.float64(px[3 * n + 1]), np.float64(px[3 * n + 2]),
-                b[0], b[1], b[2], a[0], a[1], a[2], h_max, hi, 0.0, 1.0, 1e-300)
-            out[3 * n] = m0
-            out[3 * n + 1] = m1
-            out[3 * n + 2] = m2
-
-
-@njit(**JIT)
 def _count_outside(px, hi):
     """Number of pixels of a block outside ``[0, hi]^3`` (NaN counts as inside: it is kept)."""
     count = 0
@@ -183,18 +152,41 @@ def _count_outside(px, hi):
     return count
 
 
-@njit(parallel=True, **JIT)
-def _preserve_kernel(px, out, b, a, h_max, hi, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        flags = np.empty(BLOCK, dtype=np.uint8)
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            end = min(n_px, lo + BLOCK)
-            if _count_outside(px[3 * lo:3 * end], F32(hi)) == 0:   # the common case: copy
-                out[3 * lo:3 * end] = px[3 * lo:3 * end]
-            else:
-                _preserve_block(px[3 * lo:3 * end], out[3 * lo:3 * end], b, a, h_max, hi, flags)
+@block_kernel(scratch=BLOCK)
+@njit(**JIT)
+def _preserve_kernel(px, out, flags, b, a, h_max, hi):
+    """``preserve_hue`` on one block of flat float32 pixels.
+
+    A block wholly inside the gamut (the common case) is copied.
+    A float32 pass (SIMD) does every pixel; the few whose result is ill-conditioned (the limiting
+    channel's ``c_k - g_k`` small while another's is not, e.g. near white, where float32 would be
+    off by 1e-4) are flagged and redone in float64. ``flags`` is float32 scratch (0 or 1).
+    """
+    if _count_outside(px, F32(hi)) == 0:
+        for n in range(px.shape[0]):
+            out[n] = px[n]
+        return
+    m = px.shape[0] // 3
+    b0, b1, b2, a0, a1, a2 = F32(b[0]), F32(b[1]), F32(b[2]), F32(a[0]), F32(a[1]), F32(a[2])
+    h32, hi32, cond = F32(h_max), F32(hi), F32(_COND)
+    for n in range(m):
+        c0 = px[3 * n]
+        c1 = px[3 * n + 1]
+        c2 = px[3 * n + 2]
+        m0, m1, m2, moved, D, e = _preserve_pixel(c0, c1, c2, b0, b1, b2, a0, a1, a2, h32,
+                                                  hi32, F0, F1, F32(1e-30))
+        out[3 * n] = m0 if moved else c0             # kept pixels are stored bit for bit
+        out[3 * n + 1] = m1 if moved else c1
+        out[3 * n + 2] = m2 if moved else c2
+        flags[n] = F1 if moved & (e > cond * D) else F0  # (a conditional here stops SIMD)
+    for n in range(m):                               # rare, so the branch is predictable
+        if flags[n] != F0:
+            m0, m1, m2, _, _, _ = _preserve_pixel(
+                np.float64(px[3 * n]), np.float64(px[3 * n + 1]), np.float64(px[3 * n + 2]),
+                b[0], b[1], b[2], a[0], a[1], a[2], h_max, hi, 0.0, 1.0, 1e-300)
+            out[3 * n] = m0
+            out[3 * n + 1] = m1
+            out[3 * n + 2] = m2
 
 
 def _preserve_hue(px, black, white, hdr):
@@ -203,7 +195,7 @@ def _preserve_hue(px, black, white, hdr):
     if px.shape[0]:
         h_max, hi = (np.inf, np.inf) if hdr else (fr.L, 1.0)
         _preserve_kernel(px.reshape(-1), out.reshape(-1), tuple(map(float, fr.black)),
-                         tuple(map(float, fr.a)), h_max, hi, *n_chunks(px.shape[0]))
+                         tuple(map(float, fr.a)), h_max, hi)
     return out
 
 

@@ -35,12 +35,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trinodes.method.edit import resolve_triangle
 from trinodes.method.filter import nearest_index, nearest_index_reference
-from trinodes.method.recolor import (BLOCK, CHUNK, F32, JIT, KMAX, TWO_PI, F1, as_pixels,
-                                     bracket, const_tuple, fast_atan2, frame_consts, n_chunks)
+from trinodes.method._kernels import (F32, JIT, TWO_PI, F1, as_pixels, block_kernel,
+                                      const_tuple, fast_atan2, frame_consts)
+from trinodes.method.recolor import KMAX, bracket
 
 __all__ = ["structure_layers", "all_layers", "structure_layers_reference", "LAYER_MODES"]
 
@@ -96,8 +97,9 @@ def _membership_rows(structure, sel) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1)
 
 
+@block_kernel(out_width=1)
 @njit(**JIT)
-def _soft_block(px, out, fs, rows, inv_rmin):
+def _soft_kernel(px, out, scratch, fs, rows, inv_rmin):
     """Soft membership of one block; ``inv_rmin`` 0 disables the chroma ramp."""
     for n in range(px.shape[0] // 3):
         dx = px[3 * n] - F32(fs[0])
@@ -115,16 +117,6 @@ def _soft_block(px, out, fs, rows, inv_rmin):
         out[n] = (E + F * th) * ramp
 
 
-@njit(parallel=True, **JIT)
-def _soft_kernel(px, out, fs, rows, inv_rmin, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _soft_block(px[3 * lo:3 * hi], out[lo:hi], fs, rows, inv_rmin)
-
-
 def _soft(px, structure, sel, inv_rmin):
     structure.validate(role="source")
     out = np.empty(px.shape[0], dtype=np.float32)
@@ -135,7 +127,7 @@ def _soft(px, structure, sel, inv_rmin):
             pad[::3] = np.inf
             rows = const_tuple(np.concatenate([rows, pad]))
         _soft_kernel(px.reshape(-1), out, const_tuple(frame_consts(structure.frame)), rows,
-                     F32(inv_rmin), *n_chunks(px.shape[0]))
+                     F32(inv_rmin))
     return out
 
 

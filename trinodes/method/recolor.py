@@ -50,9 +50,8 @@ Decisions where METHOD.md is open
 - Non-finite input pixels give non-finite (NaN) output; nothing is raised.
 - Different ``working_space`` names are not checked here (the node layer resolves spaces).
 
-Kernel plumbing shared by the method modules (not public API): :func:`as_pixels`,
-:func:`frame_consts`, :func:`const_tuple`, :func:`n_chunks`, :func:`fast_atan2`,
-:func:`fast_sincos`, ``JIT``, ``BLOCK``, ``CHUNK``, ``F32``, ``F0``, ``F1``.
+The kernel plumbing (JIT options, fast trigonometry, the block driver) is in
+:mod:`trinodes.method._kernels`.
 """
 
 from __future__ import annotations
@@ -60,10 +59,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trinodes.errors import StructureError
-from trinodes.method.frame import AXIS_EPS, Frame
+from trinodes.method._kernels import (F32, JIT, TWO_PI, as_pixels, block_kernel, const_tuple,
+                                      fast_atan2, fast_sincos, frame_consts)
+from trinodes.method.frame import AXIS_EPS
 
 __all__ = [
     "recolor",
@@ -74,118 +75,9 @@ __all__ = [
     "TURNS_TOL",
 ]
 
-TWO_PI = 2.0 * math.pi
-
 #: Radians within which ``theta_j + turns_j`` must match the target angle for ``turns_deg`` to
 #: count.
 TURNS_TOL = 1e-4
-
-
-# --------------------------------------------------------------------------------------------
-# Array plumbing shared by the method modules
-# --------------------------------------------------------------------------------------------
-
-def as_pixels(rgb) -> tuple[np.ndarray, tuple]:
-    """Return ``(px, shape)``: a C-contiguous, writeable float32 ``(N, 3)`` view or copy of ``rgb``.
-
-    ``rgb`` is never written to (kernels only read ``px``). A copy is made when needed: other
-    dtypes, non-contiguous layouts, and read-only arrays (so that every kernel has a single
-    compiled specialisation).
-
-    Examples
-    --------
-    >>> px, shape = as_pixels(np.zeros((2, 4, 3)))
-    >>> px.shape, px.dtype, shape
-    ((8, 3), dtype('float32'), (2, 4, 3))
-    """
-    arr = np.asarray(rgb)
-    if arr.ndim < 1 or arr.shape[-1] != 3:
-        raise ValueError(f"expected an array of shape (..., 3), got {arr.shape}")
-    shape = arr.shape
-    px = np.ascontiguousarray(arr.reshape(-1, 3), dtype=np.float32)
-    if not px.flags.writeable:
-        px = px.copy()
-    return px, shape
-
-
-def frame_consts(frame: Frame) -> np.ndarray:
-    """Flat float64 array ``[b, u, v, a]`` (12 numbers) of a frame, for the kernels."""
-    return np.concatenate([frame.black, frame.u, frame.v, frame.a]).astype(np.float64)
-
-
-# --------------------------------------------------------------------------------------------
-# Fast branch-free float32 math for the kernels
-# --------------------------------------------------------------------------------------------
-# The kernels compute in float32 (float32 SIMD has twice the lanes of float64): inputs and outputs
-# are float32 anyway, and the error budget against the float64 references is 1e-5.
-
-F32 = np.float32
-F0, F1, _FHALF, _F4, _FQUARTER = F32(0.0), F32(1.0), F32(0.5), F32(4.0), F32(0.25)
-_TINY = F32(1e-30)
-
-# atan(t) = t * P(t^2) on [0, 1]; least squares on Chebyshev nodes, float32 error 1e-7.
-_AT = tuple(F32(c) for c in (
-    0.9999998807907104, -0.33332526683807373, 0.19984927773475647, -0.14155039191246033,
-    0.10478239506483078, -0.07195606827735901, 0.039357755333185196, -0.014159038662910461,
-    0.002399645047262311))
-# Cephes sinf / cosf on [-pi/4, pi/4].
-_S1, _S2, _S3 = F32(-1.6666654611e-1), F32(8.3321608736e-3), F32(-1.9515295891e-4)
-_C1, _C2, _C3 = F32(4.166664568298827e-2), F32(-1.388731625493765e-3), F32(2.443315711809948e-5)
-# pi/2 in three parts (Cody-Waite), 2/pi, pi/2, pi.
-_DP1, _DP2, _DP3 = F32(1.5703125), F32(4.837512969970703125e-4), F32(7.54978995489188216e-8)
-_TWO_OVER_PI, _HALF_PI, _PI = F32(2.0 / math.pi), F32(0.5 * math.pi), F32(math.pi)
-_ROUND = F32(12582912.0)  # 1.5 * 2**23: (x + _ROUND) - _ROUND rounds a float32 to an integer
-
-#: Kernel options: FMA contraction only (no fast-math: NaN and signed zeros keep their meaning),
-#: IEEE division (no ZeroDivisionError checks).
-JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy")
-
-
-@njit(inline="always", **JIT)
-def fast_atan2(y, x):
-    """float32 ``atan2(y, x)`` in ``[-pi, pi]``; branch-free (SIMD-friendly), error about 2e-7."""
-    ax = abs(x)
-    ay = abs(y)
-    mn = min(ax, ay)
-    t = mn / max(max(ax, ay), _TINY)
-    s = t * t
-    s2 = s * s
-    s4 = s2 * s2
-    f0 = (_AT[0] + _AT[1] * s) + (_AT[2] + _AT[3] * s) * s2       # Estrin's scheme
-    f1 = (_AT[4] + _AT[5] * s) + (_AT[6] + _AT[7] * s) * s2
-    ang = t * ((f0 + f1 * s4) + _AT[8] * (s4 * s4))
-    ang = _HALF_PI - ang if ay > ax else ang
-    ang = _PI - ang if x < F0 else ang
-    return -ang if y < F0 else ang
-
-
-@njit(inline="always", **JIT)
-def fast_sincos(x):
-    """float32 ``(sin x, cos x)`` for ``|x|`` below about 1e3; branch-free, error about 1e-7."""
-    n = (x * _TWO_OVER_PI + _ROUND) - _ROUND
-    z = ((x - n * _DP1) - n * _DP2) - n * _DP3
-    q = n - _F4 * ((n * _FQUARTER + _ROUND) - _ROUND)
-    q = q + _F4 if q < F0 else q                     # quadrant in {0, 1, 2, 3}
-    zz = z * z
-    s = z + z * zz * (_S1 + zz * (_S2 + zz * _S3))
-    c = F1 - _FHALF * zz + zz * zz * (_C1 + zz * (_C2 + zz * _C3))
-    odd = (q == F1) | (q == F32(3.0))
-    sn = c if odd else s
-    cs = s if odd else c
-    sn = -sn if q >= F32(2.0) else sn
-    cs = -cs if (q == F1) | (q == F32(2.0)) else cs
-    return sn, cs
-
-
-#: Pixels per inner (SIMD) block and blocks per parallel chunk of the kernels.
-BLOCK = 512
-CHUNK = 32
-
-
-def n_chunks(n_pixels: int) -> tuple[int, int]:
-    """``(number of blocks, number of chunks)`` for ``n_pixels``."""
-    nb = (n_pixels + BLOCK - 1) // BLOCK
-    return nb, (nb + CHUNK - 1) // CHUNK
 
 
 # --------------------------------------------------------------------------------------------
@@ -460,9 +352,11 @@ def _recolor_pixel(c0, c1, c2, fs, ft, co, scale_l, k_rows):
             F32(ft[2]) + h_o * F32(ft[11]) + cx * F32(ft[5]) + cy * F32(ft[8]))
 
 
+@block_kernel()
 @njit(**JIT)
-def _recolor_block_fast(px, out, fs, ft, co, scale_l):
-    """One block of pixels (flat float32 ``px``/``out``), ``len(co) // 7`` sector rows.
+def _recolor_kernel(px, out, scratch, fs, ft, co, scale_l):
+    """Fast path, one block of pixels (flat float32 ``px``/``out``): ``co`` is a tuple of
+    ``7 (KSMALL + 1)`` or ``7 (KMAX + 1)`` numbers (sector rows).
 
     ``fs``, ``ft`` (frame constants) and ``co`` (sector rows) are tuples: values, which LLVM keeps
     in registers, where loads from arrays that might alias ``out`` would stop it vectorising.
@@ -475,9 +369,11 @@ def _recolor_block_fast(px, out, fs, ft, co, scale_l):
         out[3 * n + 2] = c2
 
 
+@block_kernel()
 @njit(**JIT)
-def _recolor_block_any(px, out, fs, ft, co, scale_l):
-    """One block, any number of sector rows (``co`` an array; the scan does not unroll)."""
+def _recolor_kernel_any(px, out, scratch, fs, ft, co, scale_l):
+    """Generic path, one block: ``co`` is an array of any number of rows (the scan does not
+    unroll)."""
     k_rows = co.shape[0] // 7
     for n in range(px.shape[0] // 3):
         c0, c1, c2 = _recolor_pixel(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs, ft, co,
@@ -485,33 +381,6 @@ def _recolor_block_any(px, out, fs, ft, co, scale_l):
         out[3 * n] = c0
         out[3 * n + 1] = c1
         out[3 * n + 2] = c2
-
-
-@njit(parallel=True, **JIT)
-def _recolor_kernel(px, out, fs, ft, co, scale_l, n_blocks, n_chunk):
-    """Fast path: ``co`` is a tuple of ``7 (KSMALL + 1)`` or ``7 (KMAX + 1)`` numbers."""
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _recolor_block_fast(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, ft, co, scale_l)
-
-
-@njit(parallel=True, **JIT)
-def _recolor_kernel_any(px, out, fs, ft, co, scale_l, n_blocks, n_chunk):
-    """Generic path: ``co`` is an array of any number of rows."""
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _recolor_block_any(px[3 * lo:3 * hi], out[3 * lo:3 * hi], fs, ft, co, scale_l)
-
-
-def const_tuple(a) -> tuple:
-    """A constant array as a tuple of Python floats (how the kernels take their constants)."""
-    return tuple(float(x) for x in np.asarray(a, dtype=np.float64).reshape(-1))
 
 
 def _run_recolor(px, out, source, target):
@@ -522,9 +391,9 @@ def _run_recolor(px, out, source, target):
         pad = np.zeros(7 * ((KSMALL if source.k <= KSMALL else KMAX) - source.k))
         pad[::7] = np.inf                                # padding sectors never start
         _recolor_kernel(px, out, *args, const_tuple(np.concatenate([co, pad])),
-                        F32(ft.L / fs.L), *n_chunks(px.shape[0] // 3))
+                        F32(ft.L / fs.L))
     else:
-        _recolor_kernel_any(px, out, *args, co, F32(ft.L / fs.L), *n_chunks(px.shape[0] // 3))
+        _recolor_kernel_any(px, out, *args, co, F32(ft.L / fs.L))
 
 
 def recolor(rgb, source, target) -> np.ndarray:

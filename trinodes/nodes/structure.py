@@ -201,58 +201,23 @@ class FitStructure(Node):
 
 
 class _HistogramAccumulator:
-    """Streaming fit: a colour histogram per strip, merged, then one fit on the merged cells.
-
-    The chroma weight is applied once, per pixel, in the strip histograms; the final fit runs on
-    the cells with ``min_chroma = 0``, so no weight is applied twice. When the merged cells grow
-    large they are re-binned (same grid size), which keeps memory bounded.
-    """
-
-    MAX_POINTS = 2_000_000
+    """Streaming fit: the strips pooled in one colour histogram, then one fit on its cells
+    (see :class:`~trinodes.method.histogram.PooledHistogram`)."""
 
     def __init__(self, node, inputs, p, ctx):
+        from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
+
         self.node, self.mask, self.p, self.ctx = node, inputs.get("weights"), p, ctx
-        self.points, self.weights, self.count, self.pixels = [], [], 0, []
+        self.pool = PooledHistogram(p.black, p.white, p.min_chroma, p.bins, binned=p.binned)
 
     def add(self, strip, row):
-        from ..method.fit import color_histogram
-
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
         weights = self.node._weights(strip, self.mask, self.ctx, rows)
-        rgb = linear_rgb(strip, self.ctx)
-        if not self.p.binned:  # the exact (unbinned) fit needs every pixel
-            self.pixels.append((rgb.reshape(-1, 3), None if weights is None else weights.ravel()))
-            return
-        points, w = color_histogram(rgb, self.p.black, self.p.white,
-                                    weights=weights, min_chroma=self.p.min_chroma, bins=self.p.bins)
-        self.points.append(points)
-        self.weights.append(w)
-        self.count += len(w)
-        if self.count > self.MAX_POINTS:
-            self._compact()
-
-    def _merged(self):
-        points = np.concatenate(self.points) if self.points else np.zeros((0, 3), np.float32)
-        weights = np.concatenate(self.weights) if self.weights else np.zeros(0)
-        return points, weights
-
-    def _compact(self):
-        from ..method.fit import color_histogram
-
-        points, weights = self._merged()
-        points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
-                                          min_chroma=0.0, bins=self.p.bins)
-        self.points, self.weights, self.count = [points], [weights], len(weights)
+        self.pool.add(linear_rgb(strip, self.ctx), weights)
 
     def finish(self):
-        if self.pixels:
-            rgb = np.concatenate([px for px, _ in self.pixels])
-            masks = [w for _, w in self.pixels]
-            weights = None if masks[0] is None else np.concatenate(masks)
-            structure = self.node._fit(rgb, weights, self.p, self.ctx, self.p.min_chroma)
-            return {"structure": self.node._finish(structure, self.ctx)}
-        points, weights = self._merged()
-        structure = self.node._fit(points, weights, self.p, self.ctx, 0.0)
+        points, weights, min_chroma = self.pool.cloud()
+        structure = self.node._fit(points, weights, self.p, self.ctx, min_chroma)
         return {"structure": self.node._finish(structure, self.ctx)}
 
 

@@ -29,8 +29,6 @@ from __future__ import annotations
 import os
 from collections import OrderedDict
 
-import numpy as np
-
 from ..engine.cache import content_key
 from ..engine.graph import parse_ref
 from ..engine.params import Params
@@ -40,10 +38,6 @@ from .substitute import frame_graph
 
 __all__ = ["MODES", "HeldMode", "TrackMode", "mode_issues", "upstream_values", "upstream_keys",
            "node_params", "pool_fit", "ShotAccumulator"]
-
-#: Histogram cells pooled before they are re-binned (bounded memory over many frames).
-MAX_POOLED_POINTS = 2_000_000
-
 
 def node_params(graph, name) -> Params:
     """The resolved parameters (defaults filled in) of node ``name``.
@@ -100,36 +94,21 @@ class _Pool:
     """Colour histograms of several images, merged; or, unbinned, their pixels."""
 
     def __init__(self, node, p, ctx):
+        from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
+
         self.node, self.p, self.ctx = node, p, ctx
-        self.points, self.weights, self.count = [], [], 0
+        self.pool = PooledHistogram(p.black, p.white, p.min_chroma, p.bins, binned=p.binned)
 
     def add(self, image, mask) -> None:
-        from ..method.fit import color_histogram
         from ..nodes.structure import linear_rgb
 
         weights = self.node._weights(image, mask, self.ctx)
-        rgb = linear_rgb(image, self.ctx).reshape(-1, 3)
-        flat = None if weights is None else np.asarray(weights, np.float32).ravel()
-        if not self.p.binned:  # the exact fit needs every pixel
-            self.points.append(rgb)
-            self.weights.append(np.ones(len(rgb), np.float32) if flat is None else flat)
-            return
-        points, w = color_histogram(rgb, self.p.black, self.p.white, weights=flat,
-                                    min_chroma=self.p.min_chroma, bins=self.p.bins)
-        self.points.append(points)
-        self.weights.append(w)
-        self.count += len(w)
-        if self.count > MAX_POOLED_POINTS:
-            points, w = color_histogram(np.concatenate(self.points), self.p.black, self.p.white,
-                                        weights=np.concatenate(self.weights), min_chroma=0.0,
-                                        bins=self.p.bins)
-            self.points, self.weights, self.count = [points], [w], len(w)
+        self.pool.add(linear_rgb(image, self.ctx), weights)
 
     def fit(self):
-        if not self.points:
+        if self.pool.empty:
             raise StructureError("reference_frames: no frame to fit")
-        points, weights = np.concatenate(self.points), np.concatenate(self.weights)
-        min_chroma = self.p.min_chroma if not self.p.binned else 0.0  # weighted once, in add
+        points, weights, min_chroma = self.pool.cloud()
         return self.node._finish(self.node._fit(points, weights, self.p, self.ctx, min_chroma),
                                  self.ctx)
 

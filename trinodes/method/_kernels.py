@@ -1,0 +1,224 @@
+"""
+Kernel plumbing of the method modules (not public API)
+======================================================
+
+What the numba kernels of :mod:`trinodes.method` share: the JIT options, float32 constants,
+branch-free fast trigonometry, the array helpers that hand pixels to kernels, and one block
+driver, :func:`block_kernel`, that runs a per-block function over an image in parallel.
+
+Names: :func:`as_pixels`, :func:`frame_consts`, :func:`const_tuple`, :func:`n_chunks`,
+:func:`block_kernel`, :func:`fast_atan2`, :func:`fast_sincos`, ``JIT``, ``BLOCK``, ``CHUNK``,
+``F32``, ``F0``, ``F1``, ``TWO_PI``.
+
+Kernels are compiled when first called (``cache=True``: once per machine); while numba compiles,
+:func:`trinodes.progress.compiling_notice` says so once on stderr.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+from numba import njit, prange
+from numba.core import event
+
+from trinodes.progress import compiling_notice
+
+__all__ = ["as_pixels", "frame_consts", "const_tuple", "n_chunks", "block_kernel",
+           "fast_atan2", "fast_sincos", "JIT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
+
+TWO_PI = 2.0 * math.pi
+
+
+class _CompileListener(event.Listener):
+    """Tells the user (once) that kernels are being compiled, the first time one is."""
+
+    def on_start(self, ev):
+        compiling_notice()
+
+    def on_end(self, ev):
+        pass
+
+
+event.install_listener("numba:compile", _CompileListener())
+
+
+# --------------------------------------------------------------------------------------------
+# Array plumbing
+# --------------------------------------------------------------------------------------------
+
+def as_pixels(rgb) -> tuple[np.ndarray, tuple]:
+    """Return ``(px, shape)``: a C-contiguous, writeable float32 ``(N, 3)`` view or copy of ``rgb``.
+
+    ``rgb`` is never written to (kernels only read ``px``). A copy is made when needed: other
+    dtypes, non-contiguous layouts, and read-only arrays (so that every kernel has a single
+    compiled specialisation).
+
+    Examples
+    --------
+    >>> px, shape = as_pixels(np.zeros((2, 4, 3)))
+    >>> px.shape, px.dtype, shape
+    ((8, 3), dtype('float32'), (2, 4, 3))
+    """
+    arr = np.asarray(rgb)
+    if arr.ndim < 1 or arr.shape[-1] != 3:
+        raise ValueError(f"expected an array of shape (..., 3), got {arr.shape}")
+    shape = arr.shape
+    px = np.ascontiguousarray(arr.reshape(-1, 3), dtype=np.float32)
+    if not px.flags.writeable:
+        px = px.copy()
+    return px, shape
+
+
+def frame_consts(frame) -> np.ndarray:
+    """Flat float64 array ``[b, u, v, a]`` (12 numbers) of a frame, for the kernels."""
+    return np.concatenate([frame.black, frame.u, frame.v, frame.a]).astype(np.float64)
+
+
+def const_tuple(a) -> tuple:
+    """A constant array as a tuple of Python floats (how the kernels take their constants)."""
+    return tuple(float(x) for x in np.asarray(a, dtype=np.float64).reshape(-1))
+
+
+# --------------------------------------------------------------------------------------------
+# Fast branch-free float32 math
+# --------------------------------------------------------------------------------------------
+# The kernels compute in float32 (float32 SIMD has twice the lanes of float64): inputs and outputs
+# are float32 anyway, and the error budget against the float64 references is 1e-5.
+
+F32 = np.float32
+F0, F1, _FHALF, _F4, _FQUARTER = F32(0.0), F32(1.0), F32(0.5), F32(4.0), F32(0.25)
+_TINY = F32(1e-30)
+
+# atan(t) = t * P(t^2) on [0, 1]; least squares on Chebyshev nodes, float32 error 1e-7.
+_AT = tuple(F32(c) for c in (
+    0.9999998807907104, -0.33332526683807373, 0.19984927773475647, -0.14155039191246033,
+    0.10478239506483078, -0.07195606827735901, 0.039357755333185196, -0.014159038662910461,
+    0.002399645047262311))
+# Cephes sinf / cosf on [-pi/4, pi/4].
+_S1, _S2, _S3 = F32(-1.6666654611e-1), F32(8.3321608736e-3), F32(-1.9515295891e-4)
+_C1, _C2, _C3 = F32(4.166664568298827e-2), F32(-1.388731625493765e-3), F32(2.443315711809948e-5)
+# pi/2 in three parts (Cody-Waite), 2/pi, pi/2, pi.
+_DP1, _DP2, _DP3 = F32(1.5703125), F32(4.837512969970703125e-4), F32(7.54978995489188216e-8)
+_TWO_OVER_PI, _HALF_PI, _PI = F32(2.0 / math.pi), F32(0.5 * math.pi), F32(math.pi)
+_ROUND = F32(12582912.0)  # 1.5 * 2**23: (x + _ROUND) - _ROUND rounds a float32 to an integer
+
+#: Kernel options: FMA contraction only (no fast-math: NaN and signed zeros keep their meaning),
+#: IEEE division (no ZeroDivisionError checks), compiled once per machine (on-disk cache).
+JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy")
+
+
+@njit(inline="always", **JIT)
+def fast_atan2(y, x):
+    """float32 ``atan2(y, x)`` in ``[-pi, pi]``; branch-free (SIMD-friendly), error about 2e-7."""
+    ax = abs(x)
+    ay = abs(y)
+    mn = min(ax, ay)
+    t = mn / max(max(ax, ay), _TINY)
+    s = t * t
+    s2 = s * s
+    s4 = s2 * s2
+    f0 = (_AT[0] + _AT[1] * s) + (_AT[2] + _AT[3] * s) * s2       # Estrin's scheme
+    f1 = (_AT[4] + _AT[5] * s) + (_AT[6] + _AT[7] * s) * s2
+    ang = t * ((f0 + f1 * s4) + _AT[8] * (s4 * s4))
+    ang = _HALF_PI - ang if ay > ax else ang
+    ang = _PI - ang if x < F0 else ang
+    return -ang if y < F0 else ang
+
+
+@njit(inline="always", **JIT)
+def fast_sincos(x):
+    """float32 ``(sin x, cos x)`` for ``|x|`` below about 1e3; branch-free, error about 1e-7."""
+    n = (x * _TWO_OVER_PI + _ROUND) - _ROUND
+    z = ((x - n * _DP1) - n * _DP2) - n * _DP3
+    q = n - _F4 * ((n * _FQUARTER + _ROUND) - _ROUND)
+    q = q + _F4 if q < F0 else q                     # quadrant in {0, 1, 2, 3}
+    zz = z * z
+    s = z + z * zz * (_S1 + zz * (_S2 + zz * _S3))
+    c = F1 - _FHALF * zz + zz * zz * (_C1 + zz * (_C2 + zz * _C3))
+    odd = (q == F1) | (q == F32(3.0))
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if q >= F32(2.0) else sn
+    cs = -cs if (q == F1) | (q == F32(2.0)) else cs
+    return sn, cs
+
+
+# --------------------------------------------------------------------------------------------
+# The block driver
+# --------------------------------------------------------------------------------------------
+
+#: Pixels per inner (SIMD) block and blocks per parallel chunk of the kernels.
+BLOCK = 512
+CHUNK = 32
+
+
+def n_chunks(n_pixels: int) -> tuple[int, int]:
+    """``(number of blocks, number of chunks)`` for ``n_pixels``."""
+    nb = (n_pixels + BLOCK - 1) // BLOCK
+    return nb, (nb + CHUNK - 1) // CHUNK
+
+
+# The driver is generated per block function, with that function's arguments spelled out:
+# parallel kernels take no nested tuples (so no ``*args`` tuple of constant tuples), and a driver
+# handed the block function as an argument would not be cached. The text depends only on the
+# block function's name and arity, so numba's on-disk cache (keyed on the code and on this file)
+# serves it from the second process on.
+_DRIVER = '''
+def {name}(px, out, {args}, n_blocks, n_chunk, out_width, n_scratch):
+    n_px = px.shape[0] // 3
+    for c in prange(n_chunk):
+        scratch = np.empty(n_scratch, dtype=np.float32)
+        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
+            lo = blk * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            block(px[3 * lo:3 * hi], out[out_width * lo:out_width * hi], scratch, {args})
+'''
+
+
+class BlockKernel:
+    """A per-block function run over every block of an image, chunks of blocks in parallel."""
+
+    def __init__(self, block, out_width: int, scratch: int):
+        py = block.py_func
+        n_args = len(inspect.signature(py).parameters) - 3
+        name = f"_blocks_{py.__module__.rsplit('.', 1)[-1]}_{py.__name__.lstrip('_')}"
+        namespace = {"np": np, "prange": prange, "BLOCK": BLOCK, "CHUNK": CHUNK, "block": block}
+        args = ", ".join(f"arg{i}" for i in range(n_args))   # no clash with the driver's names
+        exec(compile(_DRIVER.format(name=name, args=args), __file__, "exec"), namespace)
+        fn = namespace[name]
+        fn.__module__ = __name__
+        self.driver = njit(parallel=True, **JIT)(fn)   # compiled on first call
+        self.out_width, self.scratch = out_width, scratch
+
+    def __call__(self, px, out, *args):
+        """Run over ``px`` (flat float32, 3 numbers a pixel) into ``out`` (flat, ``out_width``
+        numbers a pixel); ``args`` follow the block function's own ``(px, out, scratch)``."""
+        n_px = px.shape[0] // 3
+        if n_px:
+            self.driver(px, out, *args, *n_chunks(n_px), self.out_width, self.scratch)
+
+
+def block_kernel(out_width: int = 3, scratch: int = 0):
+    """Decorator: a block function ``block(px, out, scratch, *args)`` becomes a whole-image kernel.
+
+    ``block`` (a numba function) gets one block of at most :data:`BLOCK` pixels (``px`` flat,
+    three numbers a pixel; ``out`` the block's slice of the output, ``out_width`` numbers a
+    pixel) and ``scratch``, a float32 array of ``scratch`` numbers owned by its thread. The
+    result is called as ``kernel(px, out, *args)``.
+
+    Examples
+    --------
+    >>> @block_kernel(out_width=1)
+    ... @njit
+    ... def _sums(px, out, scratch, scale):
+    ...     for n in range(px.shape[0] // 3):
+    ...         out[n] = scale * (px[3 * n] + px[3 * n + 1] + px[3 * n + 2])
+    >>> px, out = np.ones(3000, np.float32), np.zeros(1000, np.float32)
+    >>> _sums(px, out, F32(2.0)); float(out.min()), float(out.max())
+    (6.0, 6.0)
+    """
+    def wrap(block):
+        return BlockKernel(block, out_width, scratch)
+    return wrap
