@@ -30,6 +30,14 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
    edit, recolor, filter, gamut, exposure): peak RSS of the process <= 0.6 x the frame's float32
    RGB size (768 MiB).
 6. linear cost: targets 1 and 4 at 1, 4 and 16 Mpx; per-Mpx cost at 16 Mpx <= 1.25 x at 1 Mpx.
+7. fit_structure (k=3, auto init, binned) on noisy content (smooth sinusoidal colour fields times
+   ``1 + 0.05 N(0, 1)`` per channel, clipped to [0, 1]; three seeds and fields): <= 0.5 s at
+   6000x4000, <= 0.15 s at 3840x2160, vertex hues within 0.05 deg of the every-pixel fit (4K).
+8. first run: ``trinodes demo`` with an empty numba cache, end to end in a fresh process: <= 30 s
+   (the same demo with the cache warm is printed beside it).
+9. every process start: a fresh process that imports the method modules and fits a 451x300
+   image (warm cache), beyond the bare ``import numpy, PyOpenColorIO, OpenImageIO``; and no
+   ``scipy.signal`` imported by it.
 """
 
 from __future__ import annotations
@@ -439,8 +447,101 @@ def scale_graph(src, dst):
     return g
 
 
+def noisy_frame(width, height, seed):
+    """Smooth sinusoidal colour fields times ``1 + 0.05 N(0, 1)`` per channel, clipped to [0, 1]."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
+    y /= height
+    x /= width
+    out = np.empty((height, width, 3), np.float32)
+    for c in range(3):
+        fx, fy, ph = rng.uniform(0.5, 3.0), rng.uniform(0.5, 3.0), rng.uniform(0, 2 * np.pi)
+        out[..., c] = 0.5 + 0.4 * (np.sin(2 * np.pi * (fx * x + fy * y) + ph)
+                                   * np.cos(2 * np.pi * fy * x - ph))
+    out *= 1.0 + 0.05 * rng.standard_normal((height, width, 3), dtype=np.float32)
+    return np.clip(out, 0.0, 1.0, out=out)
+
+
+def _hue_error(a, b):
+    return float(np.abs((np.degrees(a.angles() - b.angles()) + 180.0) % 360.0 - 180.0).max())
+
+
+def target_7(ctx):
+    from trinodes.method.fit import fit_structure
+    from trinodes.threads import set_threads
+
+    set_threads(ctx.threads)
+    rows, seeds = [], (1, 2, 3)
+    fit_structure(noisy_frame(64, 64, 0), k=3)
+    for (w, h), budget in (((6000, 4000), 0.5), (UHD, 0.15)):
+        times = []
+        for seed in seeds:
+            frame = noisy_frame(w, h, seed)
+            times.append(best_of(lambda f=frame: fit_structure(f, k=3), ctx.repeat))
+        rows.append(row(7, f"noisy fit_structure {w}x{h}, worst of 3 seeds", max(times), budget,
+                        f"{budget} s budget", 1.0,
+                        note="seeds " + ", ".join(f"{t:.3f} s" for t in times)))
+    errs = []
+    for seed in seeds:
+        frame = noisy_frame(*UHD, seed)
+        errs.append(_hue_error(fit_structure(frame, k=3),
+                               fit_structure(frame, k=3, binned=False)))
+    err = row(7, "noisy 4K: binned vs every-pixel fit, vertex hue", max(errs), 0.05, "0.05 deg",
+              0.05, unit="deg", note="seeds " + ", ".join(f"{e:.4f}" for e in errs))
+    err["ratio"], err["passed"] = max(errs), bool(max(errs) <= 0.05)
+    return rows + [err]
+
+
+def _timed_run(cmd, env=None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    return time.perf_counter() - t0
+
+
+def target_8(ctx):
+    exe = os.path.join(os.path.dirname(sys.executable), "trinodes")
+    cmd = [exe, "demo", "-o", os.path.join(ctx.folder, "demo")]
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
+               NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="numba-cold-", dir=ctx.folder))
+    cold = _timed_run(cmd, env)
+    warm = min(_timed_run(cmd, env) for _ in range(2))
+    return [row(8, "trinodes demo, empty numba cache", cold, 30.0, "30 s budget", 1.0,
+                note=f"the same demo with the cache warm {warm:.1f} s")]
+
+
+_START = """
+import sys, time
+t0 = time.perf_counter()
+import numpy, PyOpenColorIO, OpenImageIO
+t1 = time.perf_counter()
+from trinodes.method.fit import fit_structure
+from trinodes.method.recolor import recolor
+from trinodes.method.filter import structural_filter
+from trinodes.method.gamut import gamut_reproject
+img = numpy.random.default_rng(0).random((300, 451, 3)).astype(numpy.float32)
+fit_structure(img, k=5)
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1, int("scipy.signal" in sys.modules))
+"""
+
+
+def target_9(ctx):
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    subprocess.run([sys.executable, "-c", _START], check=True, capture_output=True, env=env)
+    runs = []
+    for _ in range(max(3, ctx.repeat)):
+        out = subprocess.run([sys.executable, "-c", _START], check=True, capture_output=True,
+                             env=env, text=True).stdout.split()
+        runs.append((float(out[0]), float(out[1]), int(out[2])))
+    bare, method, scipy_signal = min(runs, key=lambda r: r[1])
+    return [row(9, "fresh process: method imports + fit k=5 451x300", method, bare,
+                "bare import numpy, PyOpenColorIO, OpenImageIO", np.inf,
+                note=f"scipy.signal imported: {'yes' if scipy_signal else 'no'}")]
+
+
 #: Target number -> function ``(ctx) -> [rows]``, run in this order.
-TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 5: target_5}
+TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 7: target_7, 8: target_8,
+           9: target_9, 5: target_5}
 
 
 # -- preview accuracy and bake round trip ----------------------------------------------------------

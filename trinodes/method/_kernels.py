@@ -7,7 +7,8 @@ branch-free fast trigonometry, the array helpers that hand pixels to kernels, an
 driver, :func:`block_kernel`, that runs a per-block function over an image in parallel.
 
 Names: :func:`as_pixels`, :func:`frame_consts`, :func:`const_tuple`, :func:`n_chunks`,
-:func:`block_kernel`, :func:`fast_atan2`, :func:`fast_sincos`, ``JIT``, ``BLOCK``, ``CHUNK``,
+:func:`block_kernel`, :func:`frame_coords`, :func:`fast_atan2`, :func:`fast_sincos`, ``JIT``, ``JIT_EXACT``,
+``BLOCK``, ``CHUNK``,
 ``F32``, ``F0``, ``F1``, ``TWO_PI``.
 
 Kernels are compiled when first called (``cache=True``: once per machine); while numba compiles,
@@ -26,7 +27,7 @@ from numba.core import event
 from trinodes.progress import compiling_notice
 
 __all__ = ["as_pixels", "frame_consts", "const_tuple", "n_chunks", "block_kernel",
-           "fast_atan2", "fast_sincos", "JIT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
+           "fast_atan2", "fast_sincos", "frame_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -41,7 +42,7 @@ class _CompileListener(event.Listener):
         pass
 
 
-event.install_listener("numba:compile", _CompileListener())
+event.register("numba:compile", _CompileListener())
 
 
 # --------------------------------------------------------------------------------------------
@@ -107,6 +108,20 @@ _ROUND = F32(12582912.0)  # 1.5 * 2**23: (x + _ROUND) - _ROUND rounds a float32 
 #: Kernel options: FMA contraction only (no fast-math: NaN and signed zeros keep their meaning),
 #: IEEE division (no ZeroDivisionError checks), compiled once per machine (on-disk cache).
 JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy")
+#: Options of the float64 kernels whose sums must round as written (no FMA contraction).
+JIT_EXACT = dict(cache=True, fastmath=False)
+
+
+@njit(inline="always", **JIT)
+def frame_coords(c0, c1, c2, fs):
+    """float32 coordinates ``(x, y, h)`` of a colour along ``u, v, a`` of the frame constants
+    ``fs`` (see :func:`frame_consts`), and ``c - b``."""
+    dx = c0 - F32(fs[0])
+    dy = c1 - F32(fs[1])
+    dz = c2 - F32(fs[2])
+    return (dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5]),
+            dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8]),
+            dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11]), dx, dy, dz)
 
 
 @njit(inline="always", **JIT)
@@ -169,7 +184,7 @@ _DRIVER = '''
 def {name}(px, out, {args}, n_blocks, n_chunk, out_width, n_scratch):
     n_px = px.shape[0] // 3
     for c in prange(n_chunk):
-        scratch = np.empty(n_scratch, dtype=np.float32)
+        scratch = np.empty(n_scratch, dtype=SCRATCH)
         for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
             lo = blk * BLOCK
             hi = min(n_px, lo + BLOCK)
@@ -180,11 +195,12 @@ def {name}(px, out, {args}, n_blocks, n_chunk, out_width, n_scratch):
 class BlockKernel:
     """A per-block function run over every block of an image, chunks of blocks in parallel."""
 
-    def __init__(self, block, out_width: int, scratch: int):
+    def __init__(self, block, out_width: int, scratch: int, scratch_dtype):
         py = block.py_func
         n_args = len(inspect.signature(py).parameters) - 3
         name = f"_blocks_{py.__module__.rsplit('.', 1)[-1]}_{py.__name__.lstrip('_')}"
-        namespace = {"np": np, "prange": prange, "BLOCK": BLOCK, "CHUNK": CHUNK, "block": block}
+        namespace = {"np": np, "prange": prange, "BLOCK": BLOCK, "CHUNK": CHUNK, "block": block,
+                     "SCRATCH": scratch_dtype}
         args = ", ".join(f"arg{i}" for i in range(n_args))   # no clash with the driver's names
         exec(compile(_DRIVER.format(name=name, args=args), __file__, "exec"), namespace)
         fn = namespace[name]
@@ -200,12 +216,13 @@ class BlockKernel:
             self.driver(px, out, *args, *n_chunks(n_px), self.out_width, self.scratch)
 
 
-def block_kernel(out_width: int = 3, scratch: int = 0):
+def block_kernel(out_width: int = 3, scratch: int = 0, scratch_dtype=np.float32):
     """Decorator: a block function ``block(px, out, scratch, *args)`` becomes a whole-image kernel.
 
     ``block`` (a numba function) gets one block of at most :data:`BLOCK` pixels (``px`` flat,
     three numbers a pixel; ``out`` the block's slice of the output, ``out_width`` numbers a
-    pixel) and ``scratch``, a float32 array of ``scratch`` numbers owned by its thread. The
+    pixel) and ``scratch``, an array of ``scratch`` numbers (``scratch_dtype``) owned by its
+    thread. The
     result is called as ``kernel(px, out, *args)``.
 
     Examples
@@ -220,5 +237,5 @@ def block_kernel(out_width: int = 3, scratch: int = 0):
     (6.0, 6.0)
     """
     def wrap(block):
-        return BlockKernel(block, out_width, scratch)
+        return BlockKernel(block, out_width, scratch, scratch_dtype)
     return wrap

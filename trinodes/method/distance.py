@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit, prange
 
 from trinodes.errors import StructureError
+from trinodes.method._kernels import JIT_EXACT
 from trinodes.method.frame import Frame
 
 __all__ = ["triangle_distance", "nearest_triangle", "structure_params", "assign_accumulate"]
@@ -48,7 +49,7 @@ _DEGENERATE_EPS = 1e-20
 #: A vertex with ``r <= _FLAT_VERTEX_EPS * L`` is on the axis: its triangle is a segment.
 _FLAT_VERTEX_EPS = 1e-12
 
-_JIT = dict(cache=True, fastmath=False)
+_JIT = JIT_EXACT
 
 #: :func:`assign_accumulate` sums over fixed chunks of at least ``_ASSIGN_CHUNK_MIN`` points, at
 #: most ``_ASSIGN_CHUNKS`` of them, reduced in chunk order: the chunking depends on the number of

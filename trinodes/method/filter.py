@@ -62,7 +62,7 @@ from trinodes.errors import StructureError
 from trinodes.method.distance import triangle_distance
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method._kernels import (BLOCK, F32, JIT, F0, F1, as_pixels, block_kernel,
-                                      const_tuple, frame_consts)
+                                      const_tuple, frame_consts, frame_coords)
 
 __all__ = [
     "structural_filter",
@@ -230,17 +230,6 @@ def _tri64(X, Y, h, rr, fs, L, tc, j):
 
 
 @njit(inline="always", **JIT)
-def _coords32(c0, c1, c2, fs):
-    """float32 frame coordinates ``(X, Y, h)`` of a pixel, and ``c - b``."""
-    dx = c0 - F32(fs[0])
-    dy = c1 - F32(fs[1])
-    dz = c2 - F32(fs[2])
-    return (dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5]),
-            dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8]),
-            dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11]), dx, dy, dz)
-
-
-@njit(inline="always", **JIT)
 def _coords64(c0, c1, c2, fs):
     """float64 frame coordinates ``(X, Y, h)`` of a pixel, and ``c - b``."""
     dx = np.float64(c0) - fs[0]
@@ -266,7 +255,7 @@ def _nearest_start(px, n, fs):
 
     ``X = Y = 0`` for a colour on the axis to float32 precision (see ``_AXIS_SNAP32``).
     """
-    X, Y, h, dx, dy, dz = _coords32(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
+    X, Y, h, dx, dy, dz = frame_coords(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
     rr = X * X + Y * Y
     grey = rr <= _SNAP32 * (rr + h * h)
     X = F0 if grey else X

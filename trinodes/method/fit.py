@@ -20,9 +20,8 @@ Pipeline
    cells): each cell sits at the weighted mean colour of its pixels
    and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
    share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
-   sensitive. Two numba passes (plus the range sample) build it: the cell of every pixel, then
-   the sums of every cell in pixel order, the cells split between threads (balanced on a
-   sample); so the histogram is bitwise the same whatever the thread count (as is the whole fit:
+   sensitive (:mod:`trinodes.method.histogram` builds it in two passes over the pixels); the
+   histogram is bitwise the same whatever the thread count (as is the whole fit:
    the assignment sums use a chunking fixed by the number of points, see
    :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
@@ -99,7 +98,7 @@ def _has_chroma(cloud, frame):
     """Whether some colour with weight lies off the axis by more than float32 rounding."""
     if cloud.points.shape[0] == 0 or not cloud.total > 0:
         return False
-    _, r, _ = frame.to_cylindrical(cloud.points)
+    _, r, _ = cloud.cylindrical(frame)
     return bool(np.any(r > _GREY_EPS * frame.L))
 
 
@@ -132,7 +131,7 @@ def _extent(r, h, w):
 
 def _extents(cloud, frame, labels, k, r, h):
     """New ``r, h`` per triangle from its colours; empty triangles keep theirs."""
-    _, rc, hc = frame.to_cylindrical(cloud.points)
+    _, rc, hc = cloud.cylindrical(frame)
     r, h = r.copy(), h.copy()
     for i in range(k):  # k is small; every step inside is vectorised
         sel = labels == i
@@ -157,7 +156,7 @@ class _HueHistogram:
     """Smoothed circular hue histogram (chroma-weighted) of a cloud."""
 
     def __init__(self, cloud, frame):
-        theta, r, _ = frame.to_cylindrical(cloud.points)
+        theta, r, _ = cloud.cylindrical(frame)
         width = 2 * np.pi / _HUE_BINS
         idx = np.floor((theta % (2 * np.pi)) / width).astype(np.intp) % _HUE_BINS
         raw = np.bincount(idx, weights=cloud.weights * r, minlength=_HUE_BINS)
@@ -204,7 +203,7 @@ def _auto_angles(hist, k):
 def _auto_init(cloud, frame, k, hist):
     """Automatic vertices ``(theta, r, h)``: hue peaks, extents of the colours nearest in angle."""
     theta = _auto_angles(hist, k)
-    tc, rc, hc = frame.to_cylindrical(cloud.points)
+    tc, rc, hc = cloud.cylindrical(frame)
     labels = np.argmin(np.abs(_wrap(tc[:, None] - theta[None, :])), axis=1)
     r, h = _extents(cloud, frame, labels, len(theta), np.zeros(theta.shape), np.zeros(theta.shape))
     empty = r <= 0

@@ -152,7 +152,7 @@ def _count_outside(px, hi):
     return count
 
 
-@block_kernel(scratch=BLOCK)
+@block_kernel(scratch=BLOCK, scratch_dtype=np.uint8)
 @njit(**JIT)
 def _preserve_kernel(px, out, flags, b, a, h_max, hi):
     """``preserve_hue`` on one block of flat float32 pixels.
@@ -160,7 +160,7 @@ def _preserve_kernel(px, out, flags, b, a, h_max, hi):
     A block wholly inside the gamut (the common case) is copied.
     A float32 pass (SIMD) does every pixel; the few whose result is ill-conditioned (the limiting
     channel's ``c_k - g_k`` small while another's is not, e.g. near white, where float32 would be
-    off by 1e-4) are flagged and redone in float64. ``flags`` is float32 scratch (0 or 1).
+    off by 1e-4) are flagged and redone in float64. ``flags`` is uint8 scratch.
     """
     if _count_outside(px, F32(hi)) == 0:
         for n in range(px.shape[0]):
@@ -178,9 +178,9 @@ def _preserve_kernel(px, out, flags, b, a, h_max, hi):
         out[3 * n] = m0 if moved else c0             # kept pixels are stored bit for bit
         out[3 * n + 1] = m1 if moved else c1
         out[3 * n + 2] = m2 if moved else c2
-        flags[n] = F1 if moved & (e > cond * D) else F0  # (a conditional here stops SIMD)
+        flags[n] = np.uint8(moved & (e > cond * D))    # (a conditional here stops SIMD)
     for n in range(m):                               # rare, so the branch is predictable
-        if flags[n] != F0:
+        if flags[n]:
             m0, m1, m2, _, _, _ = _preserve_pixel(
                 np.float64(px[3 * n]), np.float64(px[3 * n + 1]), np.float64(px[3 * n + 2]),
                 b[0], b[1], b[2], a[0], a[1], a[2], h_max, hi, 0.0, 1.0, 1e-300)

@@ -15,9 +15,10 @@ grid in the axis frame, hue x radius x height (default 720 x 32 x 32: hue cells 
 and height cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the
 darks, over the ranges of a sample of at most 2**21 pixels, pixels outside falling in the edge
 cells): each occupied cell sits at the weighted mean colour of its pixels and weighs the sum of
-their weights. Two numba passes (plus the range sample) build it: the cell of every pixel, then
-the sums of every cell in pixel order, the cells split between threads (balanced on a sample);
-so the histogram is bitwise the same whatever the thread count.
+their weights. Two numba passes (plus the range sample) build it: the cell and weight of every
+pixel (float32, branch-free, SIMD: a few ns a pixel), then the float64 sums of every cell in
+pixel order, the cells split between threads (balanced on a sample); so the histogram is
+bitwise the same whatever the thread count.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ import numpy as np
 from numba import njit, prange
 
 from trinodes.errors import StructureError
+from trinodes.method._kernels import (BLOCK, F0, F1, F32, JIT, JIT_EXACT, TWO_PI, const_tuple,
+                                      frame_consts, frame_coords)
 from trinodes.method.frame import Frame
 
 __all__ = ["color_histogram", "PooledHistogram", "Cloud", "DEFAULT_BINS", "MAX_POOLED_POINTS"]
@@ -42,7 +45,7 @@ DEFAULT_BINS = 64
 _MAX_CELLS = 1 << 24
 _BALANCE_SAMPLES = 1 << 18  # pixels sampled to split the histogram's cells between threads
 
-_JIT = dict(cache=True, fastmath=False)
+_JIT = JIT_EXACT
 
 # --------------------------------------------------------------------------------------------
 # numba kernels: per-pixel weights, data range, weighted colour histogram
@@ -62,29 +65,6 @@ def _cylinder(px, n, fp):
     y = dx * fp[6] + dy * fp[7] + dz * fp[8]
     h = dx * fp[9] + dy * fp[10] + dz * fp[11]
     return x, y, np.sqrt(x * x + y * y), h
-
-
-@njit(inline="always", **_JIT)
-def _fast_angle(x, y):
-    """``atan2(y, x) mod 2 pi`` within 0.22°, monotonic (octant reduction, quadratic atan)."""
-    ax, ay = abs(x), abs(y)
-    hi, lo = max(ax, ay), min(ax, ay)
-    if hi == 0.0:
-        return 0.0
-    z = lo / hi
-    t = z * (0.25 * np.pi + 0.273 * (1.0 - z))  # atan(z) on [0, 1], increasing
-    if ay > ax:
-        t = 0.5 * np.pi - t
-    if x < 0.0:
-        t = np.pi - t
-    if y < 0.0:
-        t = 2.0 * np.pi - t
-    return t
-
-
-@njit(inline="always", **_JIT)
-def _signed_sqrt(x):
-    return np.sqrt(x) if x >= 0.0 else -np.sqrt(-x)
 
 
 @njit(inline="always", **_JIT)
@@ -126,50 +106,93 @@ def _range_kernel(px, mask, has_mask, fp, inv_rmin, nchunks, stride):
     return out
 
 
-@njit(inline="always", **_JIT)
-def _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid):
-    """``(cell, w)`` of pixel ``n`` in the grid (see :func:`_cell_kernel`); -1 if ``w <= 0``."""
-    x, y, r, h = _cylinder(px, n, fp)
-    w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
-    if w <= 0.0:
-        return -1, w
-    n_hue, n_r, n_h = int(grid[0]), int(grid[1]), int(grid[2])
-    i = min(int(_fast_angle(x, y) * (n_hue / (2.0 * np.pi))), n_hue - 1)
-    j = min(int(np.sqrt(r) * grid[3]), n_r - 1)
-    l = min(max(int((_signed_sqrt(h) - grid[4]) * grid[5]), 0), n_h - 1)
-    return (i * n_r + j) * n_h + l, w
+@njit(inline="always", **JIT)
+def _cell_angle(x, y):
+    """``atan2(y, x) mod 2 pi`` within 0.22°, monotonic (octant reduction, quadratic atan):
+    where the hue cells are cut, branch-free float32."""
+    ax = abs(x)
+    ay = abs(y)
+    hi = max(ax, ay)
+    z = min(ax, ay) / max(hi, F32(1e-30))
+    t = z * (F32(0.25 * np.pi) + F32(0.273) * (F1 - z))   # atan(z) on [0, 1], increasing
+    t = F32(0.5 * np.pi) - t if ay > ax else t
+    t = F32(np.pi) - t if x < F0 else t
+    t = F32(TWO_PI) - t if y < F0 else t
+    return t if hi > F0 else F0
 
 
-@njit(parallel=True, **_JIT)
-def _cell_kernel(px, mask, has_mask, fp, inv_rmin, grid, nchunks, cid):
-    """Cell of every pixel into ``cid`` (-1: the pixel weighs nothing).
+@njit(inline="always", **JIT)
+def _cell_one(c0, c1, c2, m, fs, g):
+    """``(cell, weight)`` of one pixel, float32 and branch-free; ``(-1, 0)`` if it weighs
+    nothing (non-finite, masked out, or on the axis with the chroma ramp)."""
+    inv32, hue_scale, r_scale, h_lo, h_scale, n_hue, n_r, n_h, ir, ih = g
+    x, y, h, _, _, _ = frame_coords(c0, c1, c2, fs)
+    r = np.sqrt(x * x + y * y)
+    w = m * min(F1, r * inv32) if inv32 > F0 else m
+    ok = (r - r == F0) & (h - h == F0) & (m - m == F0) & (w > F0)   # finite, weighs
+    ang = _cell_angle(x, y)
+    i = min(max(ang * hue_scale, F0), n_hue - F1)
+    j = min(np.sqrt(r) * r_scale, n_r - F1)
+    sh = np.sqrt(abs(h))
+    sh = -sh if h < F0 else sh
+    k = min(max((sh - h_lo) * h_scale, F0), n_h - F1)
+    i = i if ok else F0
+    j = j if ok else F0
+    k = k if ok else F0
+    code = (np.int32(i) * ir + np.int32(j)) * ih + np.int32(k)
+    return (code if ok else np.int32(-1)), (w if ok else F0)
+
+
+@njit(**JIT)
+def _cell_block(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
+    """Cell and weight of a block of pixels (flat float32 ``px``), SIMD (the loops count from 0,
+    so that no index can be negative)."""
+    g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
+         F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
+    if has_mask:            # two loops, so that neither has a branch
+        for n in range(cid.shape[0]):
+            cid[n], wts[n] = _cell_one(px[3 * n], px[3 * n + 1], px[3 * n + 2], mask[n], fs, g)
+    else:
+        for n in range(cid.shape[0]):
+            cid[n], wts[n] = _cell_one(px[3 * n], px[3 * n + 1], px[3 * n + 2], F1, fs, g)
+
+
+@njit(parallel=True, **JIT)
+def _cell_kernel(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
+    """Cell (-1: the pixel weighs nothing) and weight of every pixel into ``cid`` and ``wts``.
 
     ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
     in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
     """
-    n_px = px.shape[0]
-    step = (n_px + nchunks - 1) // nchunks
-    for c in prange(nchunks):
-        for n in range(c * step, min(n_px, (c + 1) * step)):
-            cid[n], _ = _cell_of(px, n, fp, mask, has_mask, inv_rmin, grid)
+    n_px = px.shape[0] // 3
+    for b in prange((n_px + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        hi = min(n_px, lo + BLOCK)
+        _cell_block(px[3 * lo:3 * hi], mask[lo:hi] if has_mask else mask, has_mask, fs,
+                    inv_rmin, grid, cid[lo:hi], wts[lo:hi])
 
 
 @njit(parallel=True, **_JIT)
-def _sum_kernel(px, mask, has_mask, fp, inv_rmin, cid, bounds, n_cells):
+def _sum_kernel(px, mask, has_mask, fp, inv_rmin, wts, cid, bounds, n_cells):
     """``sum w c`` and ``sum w`` of every cell, in pixel order: the same for any ``bounds``.
 
     Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so that the parts hold about as
-    many pixels of a sample) and scans every pixel in order, adding those of its cells; so each cell's sum is the
-    same sequence of floating-point additions as a serial pass, whatever the thread count.
+    many pixels of a sample) and scans every pixel in order, adding those of its cells; so each
+    cell's sum is the same sequence of floating-point additions as a serial pass, whatever the
+    thread count. A weight is the mask value, or, where the chroma ramp acts (the float32 weight
+    differs from it), the ramp recomputed in float64.
     """
     acc = np.zeros((n_cells, 4))
     for p in prange(bounds.shape[0] - 1):
         lo, hi = bounds[p], bounds[p + 1]
-        for n in range(px.shape[0]):
+        for n in range(cid.shape[0]):
             cell = cid[n]
             if cell >= lo and cell < hi:
-                _, _, r, h = _cylinder(px, n, fp)
-                w = _weight(float(mask[n]) if has_mask else 1.0, r, h, inv_rmin)
+                m = float(mask[n]) if has_mask else 1.0
+                w = float(wts[n])
+                if w != m:
+                    _, _, r, h = _cylinder(px, n, fp)
+                    w = _weight(m, r, h, inv_rmin)
                 acc[cell, 0] += w * float(px[n, 0])
                 acc[cell, 1] += w * float(px[n, 1])
                 acc[cell, 2] += w * float(px[n, 2])
@@ -187,10 +210,17 @@ class Cloud:
     def __init__(self, points, weights):
         self.points = points
         self.weights = weights
+        self._cylindrical = None
 
     @property
     def total(self):
         return float(self.weights.sum())
+
+    def cylindrical(self, frame):
+        """``(theta, r, h)`` of the points in ``frame`` (kept: the fit asks for them often)."""
+        if self._cylindrical is None or self._cylindrical[0] is not frame:
+            self._cylindrical = (frame, frame.to_cylindrical(self.points))
+        return self._cylindrical[1]
 
 
 def _flatten(colors, weights):
@@ -267,12 +297,15 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
     grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
     cid = np.empty(px.shape[0], dtype=np.int32)
-    _cell_kernel(*args, grid, nchunks, cid)
+    wts = np.empty(px.shape[0], dtype=np.float32)
+    flat, mask32, has_mask, _, inv_rmin = args
+    _cell_kernel(flat.reshape(-1), mask32, has_mask, const_tuple(frame_consts(frame)),
+                 inv_rmin, const_tuple(grid), cid, wts)
     sample = cid[::max(1, px.shape[0] // _BALANCE_SAMPLES)]
     cum = np.cumsum(np.bincount(sample[sample >= 0], minlength=n_cells))
     cuts = np.searchsorted(cum, cum[-1] * np.arange(1, nchunks) / nchunks, side="right")
     bounds = np.concatenate([[0], cuts, [n_cells]]).astype(np.int64)
-    acc = _sum_kernel(*args, cid, bounds, n_cells)
+    acc = _sum_kernel(*args, wts, cid, bounds, n_cells)
     occupied = np.flatnonzero(acc[:, 3] > 0)
     cells = acc[occupied]
     means = np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32)

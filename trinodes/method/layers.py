@@ -40,7 +40,7 @@ from numba import njit
 from trinodes.method.edit import resolve_triangle
 from trinodes.method.filter import nearest_index, nearest_index_reference
 from trinodes.method._kernels import (F32, JIT, TWO_PI, F1, as_pixels, block_kernel,
-                                      const_tuple, fast_atan2, frame_consts)
+                                      const_tuple, fast_atan2, frame_consts, frame_coords)
 from trinodes.method.recolor import KMAX, bracket
 
 __all__ = ["structure_layers", "all_layers", "structure_layers_reference", "LAYER_MODES"]
@@ -102,11 +102,7 @@ def _membership_rows(structure, sel) -> np.ndarray:
 def _soft_kernel(px, out, scratch, fs, rows, inv_rmin):
     """Soft membership of one block; ``inv_rmin`` 0 disables the chroma ramp."""
     for n in range(px.shape[0] // 3):
-        dx = px[3 * n] - F32(fs[0])
-        dy = px[3 * n + 1] - F32(fs[1])
-        dz = px[3 * n + 2] - F32(fs[2])
-        x = dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5])
-        y = dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8])
+        x, y, _, _, _, _ = frame_coords(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
         th = fast_atan2(y, x)
         E, F = F32(rows[1]), F32(rows[2])
         for j in range(1, len(rows) // 3):

@@ -63,7 +63,7 @@ from numba import njit
 
 from trinodes.errors import StructureError
 from trinodes.method._kernels import (F32, JIT, TWO_PI, as_pixels, block_kernel, const_tuple,
-                                      fast_atan2, fast_sincos, frame_consts)
+                                      fast_atan2, fast_sincos, frame_consts, frame_coords)
 from trinodes.method.frame import AXIS_EPS
 
 __all__ = [
@@ -333,12 +333,7 @@ def _sector_of(theta, co, k_rows):
 @njit(inline="always", **JIT)
 def _recolor_pixel(c0, c1, c2, fs, ft, co, scale_l, k_rows):
     """The edited colour of one pixel (float32 arithmetic; constants converted on use)."""
-    dx = c0 - F32(fs[0])
-    dy = c1 - F32(fs[1])
-    dz = c2 - F32(fs[2])
-    x = dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5])
-    y = dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8])
-    h = dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11])
+    x, y, h, _, _, _ = frame_coords(c0, c1, c2, fs)
     r = np.sqrt(x * x + y * y)
     th = fast_atan2(y, x)
     P, Q, A, B, C, D = _sector_of(th, co, k_rows)
