@@ -36,7 +36,7 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
 8. first run: ``trinodes demo`` with an empty numba cache, end to end in a fresh process: <= 30 s
    (the same demo with the cache warm is printed beside it).
 9. every process start: a fresh process that imports the method modules and fits a 451x300
-   image (warm cache), beyond the bare ``import numpy, PyOpenColorIO, OpenImageIO``; and no
+   crop of the demo photograph (warm cache), beyond the bare ``import numpy, PyOpenColorIO, OpenImageIO``; and no
    ``scipy.signal`` imported by it.
 """
 
@@ -518,7 +518,9 @@ from trinodes.method.fit import fit_structure
 from trinodes.method.recolor import recolor
 from trinodes.method.filter import structural_filter
 from trinodes.method.gamut import gamut_reproject
-img = numpy.random.default_rng(0).random((300, 451, 3)).astype(numpy.float32)
+inp = OpenImageIO.ImageInput.open(sys.argv[1])
+img = (inp.read_image(0, 0, 0, 3, OpenImageIO.FLOAT)[:300, :451] ** 2.2).astype(numpy.float32)
+inp.close()
 fit_structure(img, k=5)
 t2 = time.perf_counter()
 print(t1 - t0, t2 - t1, int("scipy.signal" in sys.modules))
@@ -527,14 +529,15 @@ print(t1 - t0, t2 - t1, int("scipy.signal" in sys.modules))
 
 def target_9(ctx):
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    subprocess.run([sys.executable, "-c", _START], check=True, capture_output=True, env=env)
+    cmd = [sys.executable, "-c", _START, os.path.join(ROOT, "trinodes", "data", "demo",
+                                                      "starry_night.jpg")]
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
     runs = []
     for _ in range(max(3, ctx.repeat)):
-        out = subprocess.run([sys.executable, "-c", _START], check=True, capture_output=True,
-                             env=env, text=True).stdout.split()
+        out = subprocess.run(cmd, check=True, capture_output=True, env=env, text=True).stdout.split()
         runs.append((float(out[0]), float(out[1]), int(out[2])))
     bare, method, scipy_signal = min(runs, key=lambda r: r[1])
-    return [row(9, "fresh process: method imports + fit k=5 451x300", method, bare,
+    return [row(9, "fresh process: method imports + fit k=5, 451x300 photo", method, bare,
                 "bare import numpy, PyOpenColorIO, OpenImageIO", np.inf,
                 note=f"scipy.signal imported: {'yes' if scipy_signal else 'no'}")]
 
