@@ -470,12 +470,14 @@ def accuracy(ctx):
 
 
 def bake_round_trip(ctx):
-    """Bake the chain of one photo to .clf and .cube, apply with oiiotool, compare with renders."""
+    """Bake the chain of one photo at default settings to .clf and .cube (and, with
+    ``--input-space ACEScct``, a .clf applied between ``--colorconvert``s), apply with oiiotool,
+    compare with the exact render; next to the accuracy the bake printed."""
     import shutil
 
     import OpenImageIO as oiio
 
-    from trinodes.bake import bake_section
+    from trinodes.bake import bake_section, relative_error
 
     oiiotool = shutil.which("oiiotool") or os.path.join(os.path.dirname(sys.executable),
                                                        "oiiotool")
@@ -487,20 +489,29 @@ def bake_round_trip(ctx):
     out.write_image(photo)
     out.close()
     g = scale_graph(plate, os.path.join(folder, "exact.exr"))
+    g.nodes["filt"].params["mode"] = "soft"          # a continuous section (no nearest jumps)
+    g.nodes["out"].params["bit_depth"] = "float"
     g.render()
-    g.nodes["out"].params["path"] = os.path.join(folder, "preview.exr")
-    g.render(quality="preview")
+    exact = _read(os.path.join(folder, "exact.exr"))
+    config = ["--colorconfig", "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"]
     results = {}
-    for ext in (".clf", ".cube"):
+    for ext, space in ((".clf", None), (".cube", None), (".clf", "ACEScct")):
         lut = os.path.join(folder, f"look{ext}")
-        bake_section(g, "ev", "sat", lut, size=33)
+        t = time.perf_counter()
+        result = bake_section(g, "ev", "sat", lut, input_space=space)
+        seconds = time.perf_counter() - t
         dst = os.path.join(folder, f"oiio{ext}.exr")
-        subprocess.run([oiiotool, plate, "--ociofiletransform", lut, "-d", "half", "-o", dst],
+        apply = ["--ociofiletransform", lut]
+        if space:
+            apply = ["--colorconvert", "ACEScg", space] + apply + ["--colorconvert", space,
+                                                                    "ACEScg"]
+        subprocess.run([oiiotool] + config + [plate] + apply + ["-d", "float", "-o", dst],
                        check=True, capture_output=True)
-        applied = _read(dst)
-        for against in ("exact", "preview"):
-            d = np.abs(applied - _read(os.path.join(folder, f"{against}.exr"))).max(axis=-1)
-            results[(ext, against)] = (float(d.max()), float(np.percentile(d, 99)))
+        d = relative_error(_read(dst), exact)
+        label = f"{ext} {result.size}^3 {result.shaper}" + (f", input {space}" if space else "")
+        results[label] = {"oiiotool": (float(d.max()), float(np.percentile(d, 99))),
+                          "printed": result.accuracy, "seconds": seconds,
+                          "bytes": os.path.getsize(lut)}
     return results
 
 
@@ -554,10 +565,13 @@ def print_accuracy(table, bake):
         for e in table:
             print(f"{e['photo']:<18}" + "".join(f"{e[k][0]:9.4f}/{e[k][1]:<8.4f}" for k in keys))
     if bake:
-        print("\ntrinodes bake (33^3) applied by oiiotool --ociofiletransform, half output, vs "
-              "trinodes renders:")
-        for (ext, against), (mx, p99) in bake.items():
-            print(f"  {ext:<6} vs {against:<8} max {mx:.5f}  p99 {p99:.5f}")
+        print("\ntrinodes bake at default settings, coffee.png, exposure -> recolor -> soft "
+              "structural_filter -> gamut_reproject -> saturation, applied by oiiotool "
+              "--ociofiletransform vs the exact render (relative above 1), max / p99:")
+        for label, r in bake.items():
+            (mx, p99), (pmx, pp99) = r["oiiotool"], r["printed"]
+            print(f"  {label:<32} oiiotool {mx:.5f} / {p99:.5f}   printed by bake {pmx:.5f} / "
+                  f"{pp99:.5f}   ({r['seconds']:.1f} s, {r['bytes'] / 1e6:.1f} MB)")
 
 
 class Context:
@@ -609,7 +623,7 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"machine": machine(), "rows": rows, "accuracy": table,
-                       "bake": {f"{k[0]} vs {k[1]}": v for k, v in (bake or {}).items()}},
+                       "bake": bake},
                       fh, indent=2, default=float)
     return 0
 

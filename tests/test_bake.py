@@ -91,7 +91,7 @@ def test_baked_file_applies_like_the_preview(graph, tmp_path, ext, shaper, tol):
 
 def test_clf_holds_the_log_shaper_and_a_tetrahedral_lut(graph, tmp_path):
     out = tmp_path / "look.clf"
-    bake_section(graph, "rec", "gam", out, size=9)
+    bake_section(graph, "rec", "gam", out, size=9, shaper="log")
     text = out.read_text()
     assert 'style="cameraLinToLog"' in text and 'interpolation="tetrahedral"' in text
     assert 'dim="9 9 9 3"' in text
@@ -99,13 +99,14 @@ def test_clf_holds_the_log_shaper_and_a_tetrahedral_lut(graph, tmp_path):
 
 def test_cube_has_a_shaper_for_linear_input_and_none_for_encoded(tmp_path):
     g = section_graph()
-    bake_section(g, "rec", "gam", tmp_path / "a.cube", size=5, shaper_size=64)
+    bake_section(g, "rec", "gam", tmp_path / "a.cube", size=5, shaper="log", shaper_size=64)
     head = (tmp_path / "a.cube").read_text().splitlines()[:3]
     assert head[0] == "LUT_1D_SIZE 64" and head[1].startswith("LUT_1D_INPUT_RANGE -0.0625")
     assert head[2] == "LUT_3D_SIZE 5"
     g.add("enc", "colorspace", inputs={"image": "gam"}, to="sRGB Encoded Rec.709 (sRGB)")
     g.add("grade", "cdl", inputs={"image": "enc"}, slope=[1.1, 1.0, 0.9])
-    result = bake_section(g, "grade", "grade", tmp_path / "b.cube", size=5)
+    # (the encoded gamut's wide colours are negative sRGB codes: outside any .cube's domain)
+    result = bake_section(g, "grade", "grade", tmp_path / "b.cube", size=5, allow_clip=True)
     assert result.shaper == "linear" and result.input_space == "sRGB Encoded Rec.709 (sRGB)"
     assert (tmp_path / "b.cube").read_text().splitlines()[0] == "LUT_3D_SIZE 5"
 
@@ -177,7 +178,9 @@ def test_cmd_bake(tmp_path, capsys):
                               str(tmp_path / "look.cube"), "--size", "9",
                               "--set", "filt.factor=0.25"])
     assert cmd_bake(args) == 0
-    assert "look.cube" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "look.cube" in out and "accuracy against the exact render on the section's input" in out
+    assert "!<FileTransform> {src: look.cube, interpolation: tetrahedral}" in out
     assert (tmp_path / "look.cube").read_text().count("\n") > 9 ** 3
 
 
@@ -190,9 +193,132 @@ def test_oiiotool_applies_the_bake_like_the_preview_render(photo, tmp_path, ext,
     g.add("out", "write", inputs={"image": "gam"}, path=str(tmp_path / "preview.exr"),
           bit_depth="float")
     g.render(quality="preview", preview_size=33)
-    bake_section(g, "ev", "gam", tmp_path / f"look{ext}", size=33)
+    bake_section(g, "ev", "gam", tmp_path / f"look{ext}", size=33, shaper="log")
     subprocess.run([OIIOTOOL, str(src), "--ociofiletransform", str(tmp_path / f"look{ext}"),
                     "-d", "float", "-o", str(tmp_path / "oiio.exr")], check=True,
                    capture_output=True)
     np.testing.assert_allclose(read_image(tmp_path / "oiio.exr", 3),
                                read_image(tmp_path / "preview.exr", 3), atol=tol)
+
+
+# -- what the graph renders, its accuracy, its domain ----------------------------------------------
+
+def plate_graph(path, stops=0.25):
+    g = Graph(color={"config": "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4",
+                     "working_space": "ACEScg"})
+    g.add("src", "read", path=str(path), colorspace="ACEScg")
+    g.add("ev", "exposure", inputs={"image": "src"}, stops=stops)
+    g.add("sat", "saturation", inputs={"image": "ev"}, saturation=1.2)
+    return g
+
+
+def grey_and_photo(photo):
+    x = np.array(photo("coffee.png", 8))
+    x[:4, :4] = 0.18
+    return x
+
+
+@pytest.mark.skipif(not os.path.exists(OIIOTOOL), reason="oiiotool not installed")
+def test_input_space_is_converted_inside_the_file_so_it_bakes_what_the_graph_renders(
+        photo, tmp_path):
+    src = tmp_path / "plate.exr"
+    write_image(src, grey_and_photo(photo))
+    g = plate_graph(src)
+    g.add("out", "write", inputs={"image": "sat"}, path=str(tmp_path / "exact.exr"),
+          bit_depth="float")
+    g.render()
+    exact = read_image(tmp_path / "exact.exr", 3)
+    assert exact[0, 0] == pytest.approx([0.18 * 2 ** 0.25] * 3, abs=1e-5)
+    result = bake_section(g, "ev", "sat", tmp_path / "look.clf", size=33, input_space="ACEScct")
+    assert result.input_space == result.output_space == "ACEScct"
+    assert result.section_space == "ACEScg" and "converted inside the file" in result.summary()
+    mx, p99 = result.accuracy
+    assert p99 <= mx < 1e-3
+    subprocess.run([OIIOTOOL, "--colorconfig", "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4",
+                    str(src), "--colorconvert", "ACEScg", "ACEScct", "--ociofiletransform",
+                    str(tmp_path / "look.clf"), "--colorconvert", "ACEScct", "ACEScg",
+                    "-d", "float", "-o", str(tmp_path / "oiio.exr")], check=True,
+                   capture_output=True)
+    applied = read_image(tmp_path / "oiio.exr", 3)
+    assert applied[0, 0] == pytest.approx([0.18 * 2 ** 0.25] * 3, abs=1e-4)
+    err = np.abs(applied - exact).max(axis=-1) / np.maximum(1.0, np.abs(exact).max(axis=-1))
+    assert err.max() <= mx + 1e-5
+
+
+def test_input_space_bake_of_an_encoded_only_format_converts_too(photo, tmp_path):
+    src = tmp_path / "plate.exr"
+    write_image(src, grey_and_photo(photo))
+    g = plate_graph(src)
+    result = bake_section(g, "ev", "sat", tmp_path / "look.cube", input_space="ACEScct")
+    proc = file_processor(tmp_path / "look.cube")
+    cct = g.check().convert(np.array([[0.18] * 3], np.float32), "ACEScg", "ACEScct")
+    out = g.check().convert(apply(proc, cct), "ACEScct", "ACEScg")
+    assert out[0] == pytest.approx([0.18 * 2 ** 0.25] * 3, rel=2e-3)
+    assert result.accuracy[1] < 5e-3
+
+
+def test_default_bake_of_a_display_range_plate_and_an_hdr_plate(photo, tmp_path):
+    # the bundled photographs side by side, display-range, and the same plate up to 16
+    tiles = [np.array(photo(name, 8))[:32, :48] for name in (
+        "astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
+        "starry_night.jpg")]
+    display = np.concatenate(tiles, axis=1)
+    hdr = (display * (1.0 + 15.0 * display ** 4)).astype(np.float32)
+    assert 15.0 < hdr.max() <= 16.0
+    for name, pixels, shaper in (("display", display, "linear"), ("hdr", hdr, "log")):
+        src = tmp_path / f"{name}.exr"
+        write_image(src, pixels)
+        g = plate_graph(src)
+        g.add("cdl", "cdl", inputs={"image": "sat"}, slope=[1.1, 1.0, 0.9],
+              power=[1.1, 1.0, 0.9])
+        result = bake_section(g, "ev", "cdl", tmp_path / f"{name}.clf")
+        assert result.size == 129 and result.shaper == shaper
+        assert result.warnings == []
+        mx, p99 = result.accuracy
+        assert mx <= 0.02 and p99 <= 0.005, (name, result.accuracy)
+
+
+def hdr_graph(tmp_path):
+    src = tmp_path / "hdr.exr"
+    rng = np.random.default_rng(1)
+    write_image(src, (rng.random((16, 16, 3)) ** 3 * 16.0).astype(np.float32))
+    return plate_graph(src)
+
+
+def test_a_format_that_cannot_hold_the_input_is_refused_unless_clipping_is_allowed(tmp_path):
+    g = hdr_graph(tmp_path)
+    with pytest.raises(ValidationError) as info:
+        bake_section(g, "ev", "sat", tmp_path / "look.spi3d", size=9)
+    issue = info.value.issues[0]
+    assert issue.location == "-o" and "clipped" in issue.message and "--allow-clip" in \
+        issue.message and ".spi3d" in issue.message
+    assert not (tmp_path / "look.spi3d").exists()
+    with pytest.raises(ValidationError, match="clipped"):
+        bake_section(g, "ev", "sat", tmp_path / "look.cube", size=9, shaper="linear")
+    result = bake_section(g, "ev", "sat", tmp_path / "look.spi3d", size=9, allow_clip=True)
+    assert any("clipped" in w for w in result.warnings)
+    assert result.accuracy[0] > 0.1                        # and the accuracy shows it
+    assert bake_section(g, "ev", "sat", tmp_path / "look.cube", size=9).shaper == "log"
+
+
+def test_the_command_exits_2_naming_the_clip_or_warns_with_allow_clip(tmp_path, capsys):
+    from trinodes.cli import main
+
+    g = hdr_graph(tmp_path)
+    g.save(tmp_path / "g.json")
+    args = [str(tmp_path / "g.json"), "--from", "ev", "--to", "sat", "-o",
+            str(tmp_path / "look.spi3d"), "--size", "9"]
+    assert main(["bake"] + args) == 2
+    assert "clipped" in capsys.readouterr().err and not (tmp_path / "look.spi3d").exists()
+    assert main(["bake"] + args + ["--allow-clip"]) == 0
+    captured = capsys.readouterr()
+    assert "warning:" in captured.err and "clipped" in captured.err
+    assert "accuracy against the exact render" in captured.out
+
+
+def test_without_a_rendered_input_the_accuracy_is_measured_on_a_ramp_cube(tmp_path):
+    g = plate_graph(tmp_path / "missing.exr")
+    coarse = bake_section(g, "ev", "sat", tmp_path / "look.clf", size=9)
+    result = bake_section(g, "ev", "sat", tmp_path / "look.clf", size=33)
+    assert result.measured_on.startswith("a ramp cube") and result.shaper == "log"
+    assert 0.0 < result.accuracy[1] <= result.accuracy[0] < coarse.accuracy[0] / 4

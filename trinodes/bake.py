@@ -42,6 +42,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 
+import numpy as np
 import PyOpenColorIO as ocio
 
 from .color.atomic import atomic_path
@@ -49,7 +50,7 @@ from .errors import Issue, ValidationError
 from .names import NameTable, did_you_mean
 
 __all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",
-           "DEFAULT_SHAPER_SIZE", "MAX_SIZE"]
+           "relative_error", "DEFAULT_SHAPER_SIZE", "DEFAULT_SIZES", "MAX_SIZE"]
 
 #: Entries of a ``.cube`` file's 1-D shaper.
 DEFAULT_SHAPER_SIZE = 16384
@@ -57,10 +58,25 @@ DEFAULT_SHAPER_SIZE = 16384
 #: Largest 3-D LUT OCIO handles.
 MAX_SIZE = 129
 
+#: Lattice points per axis by format when ``size`` is not given (measured choice: docs/speed.md).
+DEFAULT_SIZES = {".clf": 129, ".cube": 65, ".spi3d": 65}
+
+#: Colours of the section's input the accuracy is measured on, at most (evenly strided).
+MAX_SAMPLES = 1 << 20
+
+#: Input this far outside a domain still counts as inside it (float rounding of conversions).
+DOMAIN_SLACK = 1e-5
+
 
 @dataclass
 class BakeResult:
-    """What :func:`bake_section` wrote."""
+    """What :func:`bake_section` wrote, and how close it is to the exact section.
+
+    ``input_space``/``output_space`` are the spaces of the file's values; ``section_space`` the
+    space the section's nodes run in (the graph's). ``accuracy`` is ``(max, p99)`` of
+    :func:`relative_error` of the file applied by OCIO against the exact section, on
+    ``measured_on``.
+    """
 
     path: str
     format: str
@@ -71,12 +87,33 @@ class BakeResult:
     input_space: str
     output_space: str
     warnings: list = field(default_factory=list)
+    accuracy: tuple = (float("nan"), float("nan"))
+    measured_on: str = ""
+    section_space: str = ""
 
     def summary(self) -> str:
         lo, hi = self.domain
+        inside = "" if self.input_space == self.section_space or not self.section_space else \
+            f" (the section runs in {self.section_space}, converted inside the file)"
         return (f"wrote {self.path}: {self.format} {self.size}^3, shaper {self.shaper} "
                 f"(input {lo:g} .. {hi:g}), {' -> '.join(self.nodes)}, "
-                f"{self.input_space} -> {self.output_space}")
+                f"{self.input_space} -> {self.output_space}{inside}")
+
+    def accuracy_line(self) -> str:
+        mx, p99 = self.accuracy
+        return (f"accuracy against the exact render on {self.measured_on}: max {mx:.5f}, p99 "
+                f"{p99:.5f} (|difference|, relative above 1)")
+
+    def snippet(self) -> str:
+        """The OCIO config entry applying the file: a look in the file's input space."""
+        name = os.path.splitext(os.path.basename(self.path))[0]
+        src = os.path.basename(self.path)
+        return "\n".join([
+            "looks:",
+            "  - !<Look>",
+            f"    name: {name}",
+            f"    process_space: {self.input_space}",
+            f"    transform: !<FileTransform> {{src: {src}, interpolation: tetrahedral}}"])
 
 
 # -- formats ---------------------------------------------------------------------------------------
@@ -130,12 +167,13 @@ class _Format:
     name: str
     write: object
     shapers: tuple | None = None  # allowed shaper names (None: any)
-    auto: str | None = None       # shaper for "auto" (None: by the input space)
+    auto: str | None = None       # shaper for "auto" (None: by the section's input)
+    holds_ops: bool = False       # holds exact colour-space conversions around the LUT
 
 
 #: Extension -> format: its name, writer and the shapers it can hold.
 FORMATS = NameTable("LUT format", {
-    ".clf": _Format("Academy/ASC Common LUT Format", _write_clf),
+    ".clf": _Format("Academy/ASC Common LUT Format", _write_clf, holds_ops=True),
     ".cube": _Format("Resolve cube (1-D shaper + 3-D)", _write_cube),
     ".spi3d": _Format("Sony Imageworks spi3d", _write_spi3d, shapers=("linear",), auto="linear"),
 }, unknown="unsupported {what} {name}")
@@ -204,32 +242,154 @@ def _check_size(size, shaper_size):
         raise ValidationError(issues)
 
 
-def _section_values(graph, chain, color, input_space):
-    """Run what the section needs (its structures; its input's tag): ``(executor, values, space)``."""
+def _section_values(graph, chain, color):
+    """Run what the section needs (its structures and, where it renders, its input image).
+
+    Returns ``(executor, values, section_space, samples, warnings)``: ``samples`` are the input
+    image's colours (``None`` when it does not render, e.g. a missing plate), ``section_space``
+    their tag (the working space when they do not render).
+    """
     from .engine.execute import Executor
     from .engine.graph import parse_ref
+    from .errors import TrinodesError
 
-    needed = {parse_ref(ref)[0] for name in chain
-              for port, ref in graph.nodes[name].inputs.items() if port != "image"}
-    source = parse_ref(graph.nodes[chain[0]].inputs["image"])[0]
-    if input_space is None:
-        needed.add(source)
+    needed = sorted({parse_ref(ref)[0] for name in chain
+                     for port, ref in graph.nodes[name].inputs.items() if port != "image"})
+    source, port = parse_ref(graph.nodes[chain[0]].inputs["image"])
     executor = Executor(graph, color, cache=getattr(graph, "_cache", None))
-    result = executor.run(sorted(needed)) if needed else executor.run([])
-    values = result.outputs
-    if input_space is None:
-        first = values[source]
-        image = first[parse_ref(graph.nodes[chain[0]].inputs["image"])[1] or next(iter(first))]
-        input_space = image.colorspace
-    else:
-        input_space = color.resolve_space(input_space, "--input-space")
-    return executor, values, input_space, result.warnings
+    try:
+        result = executor.run(needed + [source])
+    except TrinodesError:
+        result = executor.run(needed) if needed else executor.run([])
+        return executor, result.outputs, color.working_space, None, result.warnings
+    outputs = result.outputs[source]
+    image = outputs[port or next(iter(outputs))]
+    return executor, result.outputs, image.colorspace, image.rgb, result.warnings
 
 
-def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = "auto",
+def _samples(rgb, limit=MAX_SAMPLES) -> np.ndarray:
+    """Up to ``limit`` finite colours of an image, evenly strided."""
+    flat = np.asarray(rgb, np.float32).reshape(-1, 3)
+    flat = flat[::max(1, -(-len(flat) // limit))]
+    return np.ascontiguousarray(flat[np.isfinite(flat).all(axis=1)])
+
+
+def _ramp_cube(shaper, n=24) -> np.ndarray:
+    """``n**3`` colours between the lattice points of ``shaper``'s domain (cell centres)."""
+    from .engine.preview import _decode
+
+    g = (np.arange(n, dtype=np.float32) + 0.5) / n
+    r, gg, b = np.meshgrid(g, g, g, indexing="ij")
+    return _decode(shaper, np.stack([r, gg, b], axis=-1).reshape(-1, 3))
+
+
+def _auto_shaper(color, space, samples):
+    """``auto`` for a bake: ``linear`` when the section's input lies in ``[0, 1]`` (display-range
+    input gets the whole lattice), else ``log`` (scene-linear input) or ``linear`` (encoded)."""
+    if samples is not None and len(samples) and samples.min() >= -DOMAIN_SLACK \
+            and samples.max() <= 1.0 + DOMAIN_SLACK:
+        return "linear"
+    return "log" if color.is_linear(space) else "linear"
+
+
+def _pick_shaper(color, space, fmt, ext, name, samples):
+    from .engine.preview import SHAPERS
+
+    if name == "auto":
+        name = fmt.auto or _auto_shaper(color, space, samples)
+    shaper = SHAPERS.require(name, "--shaper")
+    if fmt.shapers is not None and shaper.name not in fmt.shapers:
+        raise ValidationError([Issue("--shaper", f"{ext} holds no shaper (its input domain is "
+                                                 "0 .. 1); use shaper 'linear', or .clf or .cube")])
+    return shaper
+
+
+def _conversion(color, src, dst):
+    """The exact ``src -> dst`` conversion as a group of OCIO ops (a file can hold them)."""
+    return color.config.getProcessor(color.context, color.transform(src, dst),
+                                     ocio.TRANSFORM_DIR_FORWARD).createGroupTransform()
+
+
+def _group(transforms):
+    # (bake_section's ``ocio`` parameter hides the module there)
+    return ocio.GroupTransform(transforms)
+
+
+def _check_domain(values, shaper, ext, allow_clip, where) -> list:
+    """Issues (``allow_clip``: warnings) for input values outside the baked domain."""
+    if values is None or not len(values):
+        return []
+    outside = (values < shaper.lo - DOMAIN_SLACK) | (values > shaper.hi + DOMAIN_SLACK)
+    if not outside.any():
+        return []
+    share = 100.0 * outside.any(axis=1).mean()
+    message = (f"{ext} with shaper {shaper.name!r} holds input {shaper.lo:g} .. {shaper.hi:g} "
+               f"but {where} spans {values.min():.4g} .. {values.max():.4g}: {share:.3g}% of its "
+               f"pixels would be clipped")
+    if allow_clip:
+        return [f"{message} (--allow-clip)"]
+    hint = ("use .clf or .cube (log shaper)" if ext == ".spi3d" else "use --shaper log")
+    raise ValidationError([Issue("-o", f"{message}; {hint}, or --allow-clip")])
+
+
+def _file_processor(path):
+    # OCIO caches LUT files by path: the file just written must be read afresh
+    ocio.ClearAllCaches()
+    transform = ocio.FileTransform(str(path), interpolation=ocio.INTERP_TETRAHEDRAL)
+    return _raw_config().getProcessor(transform).getDefaultCPUProcessor()
+
+
+def _processor(transform):
+    return _raw_config().getProcessor(transform).getDefaultCPUProcessor()
+
+
+def _apply(processor, rgb) -> np.ndarray:
+    out = np.array(rgb, np.float32, copy=True).reshape(-1, 3)
+    processor.apply(ocio.PackedImageDesc(out, out.shape[0], 1, 3))
+    return out
+
+
+def relative_error(a, b) -> np.ndarray:
+    """Per colour, the largest channel ``|a - b|``, relative to the largest ``|b|`` channel where
+    that is above 1 (absolute below).
+
+    Examples
+    --------
+    >>> relative_error(np.array([[0.51, 8.0, 0.0]]), np.array([[0.5, 10.0, 0.0]])).tolist()
+    [0.2]
+    """
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return np.abs(a - b).max(axis=-1) / np.maximum(1.0, np.abs(b).max(axis=-1))
+
+
+def _accuracy(color, path, fmt, transform, evaluate, samples, section_space, file_space,
+              out_space, file_out_space) -> tuple:
+    """``(max, p99)`` of :func:`relative_error` between the file, applied by OCIO as a config
+    would (between its spaces, tetrahedral), and the exact section. A ``.clf`` is measured on the
+    transform it holds (written to 8 significant digits: reading back 100 MB of XML measured the
+    same and took longer than the bake); the other formats on the file as read back."""
+    processor = _processor(transform) if fmt.holds_ops else _file_processor(path)
+    exact = evaluate(samples)
+    x = samples if file_space == section_space else \
+        color.apply(color.processor(section_space, file_space), samples)
+    y = _apply(processor, x)
+    if file_out_space != out_space:
+        y = color.apply(color.processor(file_out_space, out_space), y)
+    err = relative_error(y, exact)
+    return float(err.max()), float(np.percentile(err, 99))
+
+
+def bake_section(graph, from_node, to_node, path, size: int | None = None, shaper: str = "auto",
                  shaper_size: int = DEFAULT_SHAPER_SIZE, input_space: str | None = None,
-                 ocio=None, context_vars=None) -> BakeResult:
+                 allow_clip: bool = False, ocio=None, context_vars=None) -> BakeResult:
     """Bake the chain of colour nodes ``from_node .. to_node`` of ``graph`` into a LUT file.
+
+    The file maps what the graph renders: the section runs on its input as rendered (tagged, in
+    the working space, as the graph's nodes see it). With ``input_space`` the file takes and
+    gives values in that space and converts them to the section's space before the section and
+    back after it, inside the file, so point operators keep acting on the values they act on in
+    the graph. After writing, the file is applied by OCIO to the section's input (or, when that
+    does not render, to a ramp cube) and compared with the exact section: ``BakeResult.accuracy``.
 
     Parameters
     ----------
@@ -241,15 +401,18 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
     path
         Output file; the extension picks the format (:data:`FORMATS`). Written atomically.
     size
-        3-D lattice points per axis (2 .. 129).
+        3-D lattice points per axis (2 .. 129); default by format (:data:`DEFAULT_SIZES`).
     shaper
-        ``auto`` (``log`` for a scene-linear input, else ``linear``; always ``linear`` for
-        ``.spi3d``) or a name of :data:`trinodes.engine.preview.SHAPERS`.
+        ``auto``: ``linear`` when the section's input lies in ``[0, 1]`` (display-range input),
+        else ``log`` for a scene-linear input and ``linear`` for an encoded one; always
+        ``linear`` for ``.spi3d``. Or a name of :data:`trinodes.engine.preview.SHAPERS`.
     shaper_size
         Entries of a ``.cube`` file's 1-D shaper.
     input_space
-        Colour space of the section's input; default: the tag of the image that feeds
-        ``from_node`` (computed).
+        Colour space of the values the file takes and gives; default: the section's own (the tag
+        of the image that feeds ``from_node``).
+    allow_clip
+        Write a file whose domain does not hold the section's input (a warning, not an error).
     ocio, context_vars
         As for :meth:`Graph.render`.
 
@@ -261,25 +424,70 @@ def bake_section(graph, from_node, to_node, path, size: int = 33, shaper: str = 
     ------
     ValidationError
         Unknown node (``--from``/``--to``), a section that is not a chain of colour nodes, a bad
-        format, size or shaper; the issue's location names the option or node.
+        format, size or shaper, input outside the format's domain (without ``allow_clip``); the
+        issue's location names the option or node.
     """
-    from .engine.preview import bake_chain
+    from .engine.preview import bake_lut, chain_evaluator
 
     ext, fmt = _format_of(path)
+    size = DEFAULT_SIZES[ext] if size is None else size
     _check_size(size, shaper_size)
     color = graph.check(ocio=ocio, context_vars=context_vars)
     chain = _section(graph, from_node, to_node)
-    executor, values, space, warnings = _section_values(graph, chain, color, input_space)
-    chosen = _pick_shaper(color, space, fmt, ext, shaper)
-    transform, out_space, chosen = bake_chain(executor, chain, space, size, chosen, values)
+    executor, values, section_space, image, warnings = _section_values(graph, chain, color)
+    file_space = section_space if input_space is None else \
+        color.resolve_space(input_space, "--input-space")
+    samples = None if image is None else _samples(image)
+    evaluate = chain_evaluator(executor, chain, section_space, values)
+    evaluate(np.zeros((1, 3), np.float32))
+    out_space = evaluate.output_space
+    # the file gives its input space back when the section ends where it began
+    file_out_space = file_space if out_space == section_space else out_space
+    converted = file_space != section_space
+    file_samples = samples if samples is None or not converted else \
+        color.apply(color.processor(section_space, file_space), samples)
+    if fmt.holds_ops or not converted:
+        # shaper + LUT on the section's own values, exact conversions around them
+        chosen = _pick_shaper(color, section_space, fmt, ext, shaper, samples)
+        notes = _check_domain(samples, chosen, ext, allow_clip, "the section's input")
+        transforms = [bake_lut(evaluate, chosen, size)]
+        if converted:
+            transforms.insert(0, _conversion(color, file_space, section_space))
+        if file_out_space != out_space:
+            transforms.append(_conversion(color, out_space, file_out_space))
+        transform = _group(transforms)
+    else:
+        # a format that holds a shaper and a LUT only: the LUT on the file's own values
+        chosen = _pick_shaper(color, file_space, fmt, ext, shaper, file_samples)
+        notes = _check_domain(file_samples, chosen, ext, allow_clip,
+                              f"the section's input in {file_space}")
+        to_section = color.processor(file_space, section_space)
+        back = None if file_out_space == out_space else color.processor(out_space,
+                                                                        file_out_space)
+
+        def in_file_space(points):
+            out = evaluate(color.apply(to_section, points))
+            return out if back is None else color.apply(back, out)
+
+        transform = bake_lut(in_file_space, chosen, size)
     try:
         with atomic_path(str(path)) as tmp:
             fmt.write(transform, chosen, size, shaper_size, tmp)
     except OSError as exc:
         raise ValidationError([Issue("-o", f"cannot write {path}: {exc.strerror or exc}")]) \
             from None
+    measured_on = "the section's input" if samples is not None else "a ramp cube"
+    if samples is None:
+        samples = _ramp_cube(chosen)            # in the values the shaper sees
+        if converted and not fmt.holds_ops:
+            samples = color.apply(color.processor(file_space, section_space), samples)
+    accuracy = _accuracy(color, path, fmt, transform, evaluate, samples, section_space,
+                         file_space, out_space, file_out_space)
     return BakeResult(str(path), fmt.name, int(size), chosen.name, (chosen.lo, chosen.hi), chain,
-                      space, out_space, list(warnings) + list(executor.result.warnings))
+                      file_space, file_out_space,
+                      list(warnings) + list(executor.result.warnings) + notes,
+                      accuracy=accuracy, measured_on=f"{measured_on} ({len(samples)} colours)",
+                      section_space=section_space)
 
 
 # -- command line ----------------------------------------------------------------------------------
@@ -293,15 +501,20 @@ def add_bake_args(parser) -> None:
                         help="last node of the section")
     parser.add_argument("-o", "--output", required=True,
                         help=f"LUT file to write ({', '.join(FORMATS)})")
-    parser.add_argument("--size", type=int, default=33, help="3-D LUT points per axis (default 33)")
+    parser.add_argument("--size", type=int, default=None,
+                        help="3-D LUT points per axis (default 65)")
     parser.add_argument("--shaper", default="auto",
-                        help="input shaper: auto (default: log for scene-linear input, else "
-                             "linear) or a name of trinodes.engine.preview.SHAPERS (log, acescct, "
-                             "linear)")
+                        help="input shaper: auto (default: linear for input within 0 .. 1, else "
+                             "log for scene-linear input) or a name of "
+                             "trinodes.engine.preview.SHAPERS (log, acescct, linear)")
     parser.add_argument("--shaper-size", type=int, default=DEFAULT_SHAPER_SIZE,
                         help=f".cube 1-D shaper entries (default {DEFAULT_SHAPER_SIZE})")
     parser.add_argument("--input-space", metavar="SPACE",
-                        help="colour space of the section's input (default: as rendered)")
+                        help="colour space of the file's input and output values (default: the "
+                             "section's, as rendered); converted to the section's inside the file")
+    parser.add_argument("--allow-clip", action="store_true",
+                        help="write a file whose input domain does not hold the section's input "
+                             "(a warning instead of an error)")
     parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                         help="override a parameter; VALUE is JSON when it parses (repeatable)")
 
@@ -313,9 +526,13 @@ def cmd_bake(args) -> int:
     graph = load_graph(args)
     result = bake_section(graph, args.from_node, args.to_node, args.output, size=args.size,
                           shaper=args.shaper, shaper_size=args.shaper_size,
-                          input_space=args.input_space, ocio=getattr(args, "ocio", None),
+                          input_space=args.input_space,
+                          allow_clip=getattr(args, "allow_clip", False),
+                          ocio=getattr(args, "ocio", None),
                           context_vars=context_vars(args))
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     print(result.summary())
+    print(result.accuracy_line())
+    print("OCIO config:\n" + result.snippet())
     return 0

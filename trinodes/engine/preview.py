@@ -11,7 +11,8 @@ budget. The same baked transform is what ``trinodes bake`` writes as a ``.clf``,
 
 Public API: :data:`SHAPERS` (registry), :class:`Shaper`, :func:`register_shaper`,
 :func:`shaper_for`, :func:`lattice`, :func:`lut_transform`, :func:`bake_lut`, :func:`bake_chain`,
-:func:`preview_processor`, :data:`PREVIEW_OPTIMIZATION`, :data:`DEFAULT_SIZE`.
+:func:`chain_evaluator`, :func:`preview_processor`, :data:`PREVIEW_OPTIMIZATION`,
+:data:`DEFAULT_SIZE`.
 
 Domain
 ------
@@ -57,7 +58,8 @@ from ..names import NameTable
 from .pixels import apply_color_node
 
 __all__ = ["SHAPERS", "Shaper", "register_shaper", "shaper_for", "lattice", "lut_transform",
-           "bake_lut", "bake_chain", "preview_processor", "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
+           "bake_lut", "bake_chain", "chain_evaluator", "preview_processor",
+           "PREVIEW_OPTIMIZATION", "DEFAULT_SIZE"]
 
 #: Lattice points per axis of a preview LUT.
 DEFAULT_SIZE = 33
@@ -287,18 +289,40 @@ def bake_chain(executor, group, image_space: str, size: int = DEFAULT_SIZE, shap
     >>> space, shaper.name
     ('ACEScct', 'log')
     """
-    values = executor.values if values is None else values
     shaper = shaper if isinstance(shaper, Shaper) else shaper_for(executor.color, image_space,
                                                                   shaper)
-    tag = {}
+    evaluate = chain_evaluator(executor, group, image_space, values)
+    transform = bake_lut(evaluate, shaper, size)
+    return transform, evaluate.output_space, shaper
+
+
+def chain_evaluator(executor, group, image_space: str, values=None):
+    """The exact chain as a function ``(N, 3) float32 -> (N, 3)`` of colours tagged ``image_space``.
+
+    What :func:`bake_chain` samples on the lattice, and what ``trinodes bake`` measures a baked
+    file against. After its first call the function's ``output_space`` attribute is the colour
+    space of its results.
+
+    Examples
+    --------
+    >>> from trinodes.engine.execute import Executor
+    >>> from trinodes.engine.graph import Graph
+    >>> g = Graph()
+    >>> _ = g.add("src", "pattern", width=4, height=4)
+    >>> _ = g.add("ev", "exposure", inputs={"image": "src"}, stops=1.0)
+    >>> evaluate = chain_evaluator(Executor(g, g.check()), ["ev"], "ACEScg", values={})
+    >>> evaluate(np.array([[0.1, 0.2, 0.3]], np.float32)).round(6).tolist(), evaluate.output_space
+    ([[0.2, 0.4, 0.6]], 'ACEScg')
+    """
+    values = executor.values if values is None else values
 
     def evaluate(points):
-        side = int(round(len(points) ** (1.0 / 3.0)))
-        image = Image(points.reshape(side * side, side, 3), image_space)
+        points = np.asarray(points, np.float32)
+        image = Image(np.ascontiguousarray(points.reshape(-1, 1, 3)), image_space)
         for name in group:
             image = _node_image(executor, name, image, values)
-        tag["space"] = image.colorspace
+        evaluate.output_space = image.colorspace
         return image.rgb.reshape(-1, 3)
 
-    transform = bake_lut(evaluate, shaper, size)
-    return transform, tag["space"], shaper
+    evaluate.output_space = None
+    return evaluate
