@@ -2,25 +2,44 @@
 Baking a section of a graph into a LUT file
 ===========================================
 
-``trinodes bake GRAPH --from NODE --to NODE -o look.cube`` exports the chain of colour nodes from
+``trinodes bake GRAPH --from NODE --to NODE -o look.clf`` exports the chain of colour nodes from
 ``--from`` to ``--to`` (each taking the previous one's image; structure nodes included) as a LUT
 that Nuke, Resolve, ``oiiotool --ociofiletransform`` or any OCIO config can apply. The chain is
 evaluated exactly on the lattice, as ``preview`` quality does (:mod:`trinodes.engine.preview`):
 the file holds ``shaper -> 3-D LUT`` from the section's input values to its output values.
 
-Formats (by the output's extension, :data:`FORMATS`):
+The file bakes what the graph renders: the section's nodes run on the values they get in the
+graph (its input as rendered, in the working space). ``--input-space ACEScct`` makes a file that
+takes and gives ACEScct values: it converts them to the section's space before the section and
+back after it, inside the file (exact OCIO ops in a ``.clf``; in the LUT of the other formats).
 
-- ``.clf``: Academy/ASC Common LUT Format, written by ``GroupTransform.write``: the log shaper as a
-  CLF ``Log`` (``cameraLinToLog``) and the tetrahedral ``LUT3D``, both exact.
-- ``.cube``: Resolve ``.cube`` from ``ocio.Baker``: a 1-D shaper LUT (``--shaper-size`` entries,
-  default 16384, sampled uniformly over the shaper's linear domain) and the 3-D LUT, values to 6
-  decimals; no 1-D part for the ``linear`` shaper. Against the ``.clf`` (exact shaper) it differs
-  by at most 1.5e-4 (2e-3 with 4096 entries, 3e-5 with 65536).
-- ``.spi3d``: Sony Imageworks 3-D LUT from ``ocio.Baker``. It cannot hold a shaper: its domain is
-  input values in ``[0, 1]`` (display-referred, log or otherwise encoded input).
+Every bake then applies the file as OCIO does (tetrahedral) to the section's input as rendered
+(at most :data:`MAX_SAMPLES` colours; a ramp cube when the input does not render) and reports
+``accuracy``: max and p99 of :func:`relative_error` against the exact section. A format whose
+input domain does not hold that input (``.spi3d``: 0 .. 1; a ``linear`` shaper) is refused unless
+``allow_clip`` (``--allow-clip``), which makes it a warning.
 
-Public API: :func:`bake_section`, :class:`BakeResult`, :data:`FORMATS`, :func:`add_bake_args`,
-:func:`cmd_bake`.
+Formats (by the output's extension, :data:`FORMATS`; sizes by :data:`DEFAULT_SIZES`):
+
+- ``.clf`` (the default choice; 129^3): Academy/ASC Common LUT Format, written by
+  ``GroupTransform.write``: the log shaper as a CLF ``Log`` (``cameraLinToLog``), the tetrahedral
+  ``LUT3D`` and the input-space conversions, all exact. 129^3 (OCIO's largest) halves the error
+  of 65^3 on the bundled photographs and is the only size that meets p99 <= 0.005 there through
+  a recolor (docs/speed.md); the file is about 97 MB and takes 10-20 s to write on 2 cores.
+- ``.cube`` (65^3, the largest Resolve reads): Resolve ``.cube`` from ``ocio.Baker``: a 1-D shaper
+  LUT (``--shaper-size`` entries, default 16384, sampled uniformly over the shaper's linear
+  domain) and the 3-D LUT, values to 6 decimals; no 1-D part for the ``linear`` shaper. Against
+  the ``.clf`` of the same size it differs by at most 1.5e-4 (2e-3 with 4096 entries, 3e-5 with
+  65536). It does not carry its interpolation: apply it tetrahedral (the printed snippet).
+- ``.spi3d`` (65^3): Sony Imageworks 3-D LUT from ``ocio.Baker``. It cannot hold a shaper: its
+  domain is input values in ``[0, 1]`` (display-referred, log or otherwise encoded input).
+
+Shaper ``auto``: ``linear`` when the section's input lies in ``[0, 1]`` (display-range input: the
+whole lattice on it: p99 1-5x lower than through the log shaper), else ``log`` for
+scene-linear input (to 64) and ``linear`` for encoded input.
+
+Public API: :func:`bake_section`, :class:`BakeResult`, :func:`relative_error`, :data:`FORMATS`,
+:data:`DEFAULT_SIZES`, :func:`add_bake_args`, :func:`cmd_bake`.
 
 Examples
 --------
@@ -32,8 +51,8 @@ Examples
 >>> _ = g.add("sat", "saturation", inputs={"image": "ev"}, saturation=1.2)
 >>> out = os.path.join(tempfile.mkdtemp(), "look.clf")
 >>> result = bake_section(g, "ev", "sat", out, size=17)
->>> result.nodes, result.shaper, os.path.isfile(out)
-(['ev', 'sat'], 'log', True)
+>>> result.nodes, result.shaper, os.path.isfile(out), result.accuracy[0] < 1e-5
+(['ev', 'sat'], 'linear', True, True)
 """
 
 from __future__ import annotations
