@@ -39,7 +39,8 @@ whole lattice on it: p99 1-5x lower than through the log shaper), else ``log`` f
 scene-linear input (to 64) and ``linear`` for encoded input.
 
 Public API: :func:`bake_section`, :class:`BakeResult`, :func:`relative_error`, :data:`FORMATS`,
-:data:`DEFAULT_SIZES`, :func:`add_bake_args`, :func:`cmd_bake`.
+:data:`DEFAULT_SIZES`, :data:`DEFAULT_SHAPER_SIZE`, :data:`MAX_SIZE`. The command line is
+:mod:`trinodes.cli.bake`.
 
 Examples
 --------
@@ -58,18 +59,22 @@ Examples
 from __future__ import annotations
 
 import os
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 import PyOpenColorIO as ocio
 
-from .color.atomic import atomic_path
-from .errors import Issue, ValidationError
+from .engine import registry
+from .engine.execute import Executor
+from .engine.graph import parse_ref
+from .engine.node import ColorNode
+from .engine.preview import SHAPERS, _decode, bake_lut, chain_evaluator
+from .errors import Issue, TrinodesError, ValidationError
+from .files import atomic_path
 from .names import NameTable, did_you_mean
 
-__all__ = ["bake_section", "BakeResult", "FORMATS", "add_bake_args", "cmd_bake",
-           "relative_error", "DEFAULT_SHAPER_SIZE", "DEFAULT_SIZES", "MAX_SIZE"]
+__all__ = ["bake_section", "BakeResult", "FORMATS", "relative_error", "DEFAULT_SHAPER_SIZE",
+           "DEFAULT_SIZES", "MAX_SIZE"]
 
 #: Entries of a ``.cube`` file's 1-D shaper.
 DEFAULT_SHAPER_SIZE = 16384
@@ -202,10 +207,6 @@ FORMATS = NameTable("LUT format", {
 
 def _section(graph, from_node, to_node) -> list:
     """The node names from ``from_node`` to ``to_node`` along image inputs; checked."""
-    from .engine import registry
-    from .engine.graph import parse_ref
-    from .engine.node import ColorNode
-
     issues = [Issue(flag, f"no node named {name!r}{did_you_mean(name, graph.nodes)}")
               for flag, name in (("--from", from_node), ("--to", to_node))
               if name not in graph.nodes]
@@ -238,19 +239,6 @@ def _format_of(path) -> tuple:
     return ext, FORMATS.require(ext or str(path), "-o")
 
 
-def _pick_shaper(color, space, fmt, ext, name):
-    from .engine.preview import SHAPERS, shaper_for
-
-    if name == "auto" and fmt.auto:
-        name = fmt.auto
-    SHAPERS.require(name, "--shaper")
-    shaper = shaper_for(color, space, name)
-    if fmt.shapers is not None and shaper.name not in fmt.shapers:
-        raise ValidationError([Issue("--shaper", f"{ext} holds no shaper (its input domain is "
-                                                 "0 .. 1); use shaper 'linear', or .clf or .cube")])
-    return shaper
-
-
 def _check_size(size, shaper_size):
     issues = []
     if not isinstance(size, int) or not 2 <= size <= MAX_SIZE:
@@ -268,10 +256,6 @@ def _section_values(graph, chain, color):
     image's colours (``None`` when it does not render, e.g. a missing plate), ``section_space``
     their tag (the working space when they do not render).
     """
-    from .engine.execute import Executor
-    from .engine.graph import parse_ref
-    from .errors import TrinodesError
-
     needed = sorted({parse_ref(ref)[0] for name in chain
                      for port, ref in graph.nodes[name].inputs.items() if port != "image"})
     source, port = parse_ref(graph.nodes[chain[0]].inputs["image"])
@@ -295,8 +279,6 @@ def _samples(rgb, limit=MAX_SAMPLES) -> np.ndarray:
 
 def _ramp_cube(shaper, n=24) -> np.ndarray:
     """``n**3`` colours between the lattice points of ``shaper``'s domain (cell centres)."""
-    from .engine.preview import _decode
-
     g = (np.arange(n, dtype=np.float32) + 0.5) / n
     r, gg, b = np.meshgrid(g, g, g, indexing="ij")
     return _decode(shaper, np.stack([r, gg, b], axis=-1).reshape(-1, 3))
@@ -312,8 +294,6 @@ def _auto_shaper(color, space, samples):
 
 
 def _pick_shaper(color, space, fmt, ext, name, samples):
-    from .engine.preview import SHAPERS
-
     if name == "auto":
         name = fmt.auto or _auto_shaper(color, space, samples)
     shaper = SHAPERS.require(name, "--shaper")
@@ -446,8 +426,6 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         format, size or shaper, input outside the format's domain (without ``allow_clip``); the
         issue's location names the option or node.
     """
-    from .engine.preview import bake_lut, chain_evaluator
-
     ext, fmt = _format_of(path)
     size = DEFAULT_SIZES[ext] if size is None else size
     _check_size(size, shaper_size)
@@ -508,50 +486,3 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
                       accuracy=accuracy, measured_on=f"{measured_on} ({len(samples)} colours)",
                       section_space=section_space)
 
-
-# -- command line ----------------------------------------------------------------------------------
-
-def add_bake_args(parser) -> None:
-    """Arguments of ``trinodes bake`` (imports nothing heavy: the parser is built for every command)."""
-    parser.add_argument("graph", help="graph file (.json)")
-    parser.add_argument("--from", dest="from_node", required=True, metavar="NODE",
-                        help="first node of the section")
-    parser.add_argument("--to", dest="to_node", required=True, metavar="NODE",
-                        help="last node of the section")
-    parser.add_argument("-o", "--output", required=True,
-                        help=f"LUT file to write ({', '.join(FORMATS)})")
-    parser.add_argument("--size", type=int, default=None,
-                        help="3-D LUT points per axis (default 65)")
-    parser.add_argument("--shaper", default="auto",
-                        help="input shaper: auto (default: linear for input within 0 .. 1, else "
-                             "log for scene-linear input) or a name of "
-                             "trinodes.engine.preview.SHAPERS (log, acescct, linear)")
-    parser.add_argument("--shaper-size", type=int, default=DEFAULT_SHAPER_SIZE,
-                        help=f".cube 1-D shaper entries (default {DEFAULT_SHAPER_SIZE})")
-    parser.add_argument("--input-space", metavar="SPACE",
-                        help="colour space of the file's input and output values (default: the "
-                             "section's, as rendered); converted to the section's inside the file")
-    parser.add_argument("--allow-clip", action="store_true",
-                        help="write a file whose input domain does not hold the section's input "
-                             "(a warning instead of an error)")
-    parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
-                        help="override a parameter; VALUE is JSON when it parses (repeatable)")
-
-
-def cmd_bake(args) -> int:
-    """Run ``trinodes bake``; returns the exit status (errors raise :class:`TrinodesError`)."""
-    from .options import context_vars, load_graph
-
-    graph = load_graph(args)
-    result = bake_section(graph, args.from_node, args.to_node, args.output, size=args.size,
-                          shaper=args.shaper, shaper_size=args.shaper_size,
-                          input_space=args.input_space,
-                          allow_clip=getattr(args, "allow_clip", False),
-                          ocio=getattr(args, "ocio", None),
-                          context_vars=context_vars(args))
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    print(result.summary())
-    print(result.accuracy_line())
-    print("OCIO config:\n" + result.snippet())
-    return 0

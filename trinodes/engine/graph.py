@@ -24,8 +24,14 @@ import re
 from dataclasses import dataclass, field
 
 from ..errors import Issue, ValidationError
+from ..files import atomic_write_text
 from ..names import did_you_mean
+from . import registry
+from .cache import MemoryCache
+from .execute import Executor
+from .plan import Plan
 from .refs import parse_ref
+from .validate import build_dag, validate_graph
 
 __all__ = ["Graph", "NodeDef", "FORMAT_VERSION", "parse_ref", "parse_set", "SetText"]
 
@@ -129,8 +135,6 @@ class Graph:
         self.extra: dict = dict(extra or {})
         self.path: str | None = path
         self.key_order: tuple = ()  # top-level keys as loaded, kept when saving
-        from .cache import MemoryCache
-
         self._cache = MemoryCache()  # content key -> outputs, reused across renders
 
     # -- construction --------------------------------------------------------------------------
@@ -242,8 +246,6 @@ class Graph:
     def save(self, path) -> None:
         """Write the graph file atomically (temporary file beside it, then rename), in the
         canonical layout of :meth:`to_json` with a final newline."""
-        from ..color.atomic import atomic_write_text
-
         atomic_write_text(os.fspath(path), self.to_json() + "\n")
         self.path = os.fspath(path)
 
@@ -274,14 +276,10 @@ class Graph:
     # -- validation and rendering --------------------------------------------------------------
     def validate(self, ocio: str | None = None, context_vars: dict | None = None) -> list:
         """All problems of this graph as :class:`~trinodes.errors.Issue` objects (empty: valid)."""
-        from .validate import validate_graph
-
         return validate_graph(self, ocio=ocio, context_vars=context_vars)[0]
 
     def check(self, ocio: str | None = None, context_vars: dict | None = None):
         """Raise :class:`ValidationError` with every problem, else return the colour context."""
-        from .validate import validate_graph
-
         issues, color = validate_graph(self, ocio=ocio, context_vars=context_vars)
         if issues:
             raise ValidationError(issues, self.path)
@@ -297,10 +295,6 @@ class Graph:
         :class:`~trinodes.engine.plan.Plan` serves the validation, the file checks and the run.
         Returns a :class:`~trinodes.engine.execute.RenderResult`.
         """
-        from .execute import Executor
-        from .plan import Plan
-        from .validate import build_dag, validate_graph
-
         graph = self.with_overrides(overrides) if overrides else self
         dag = build_dag(graph)                  # once a render: validation and the plan share it
         issues, color = validate_graph(graph, ocio=ocio, context_vars=context_vars, dag=dag)
@@ -326,8 +320,6 @@ _TEXT_TYPES = ("string", "choice", "colorspace", "path")
 
 def _as_declared(op, param, value):
     """A :class:`SetText` override as its text for a text parameter, else its JSON value."""
-    from . import registry
-
     if not isinstance(value, SetText):
         return value
     cls = registry.get(op)

@@ -1,10 +1,10 @@
 """
-Input references
-================
+References to node outputs
+==========================
 
-An input of a node names another node (its first output) or one of its outputs: ``"src"`` or
-``"fit.structure"``. This module is below the graph model, so that validation, planning and
-execution read references without importing the graph (which imports them to render).
+An input of a graph node names another node (its first output) or one of its outputs:
+``"fit.structure"``. Below :mod:`.graph`, so that validation and execution read references
+without importing the graph model that calls them.
 
 Public API: :func:`parse_ref`.
 """

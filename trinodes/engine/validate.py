@@ -19,7 +19,9 @@ import os
 
 import networkx as nx
 
+from ..color.config import ColorContext, config_override_note, resolve_config
 from ..errors import ColorError, Issue, TrinodesError
+from ..frames import expand_frame, has_frame_pattern
 from ..names import did_you_mean
 from . import registry
 from .kinds import accepts
@@ -41,8 +43,6 @@ class _CheckContext:
 
 def color_context_for(graph, ocio=None, context_vars=None):
     """Resolve the graph's OCIO config and working space (``--ocio`` > ``$OCIO`` > graph > pinned)."""
-    from ..color.config import ColorContext, config_override_note, resolve_config
-
     graph_cfg = graph.color.get("config")
     if graph_cfg and "://" not in graph_cfg and not os.path.isabs(graph_cfg):
         graph_cfg = os.path.join(graph.base_dir, graph_cfg)
@@ -142,7 +142,7 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     :meth:`~trinodes.engine.node.Node.probe`), or that its
     :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
     pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
-    them. ``probe(name)``: the node's header (a render's :meth:`Plan.header
+    them, except frame patterns when ``frame`` is given (a shot checks each frame's files). ``probe(name)``: the node's header (a render's :meth:`Plan.header
     <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe.
     ``classes``: the graph's :func:`node_classes`, when the caller has them."""
     classes = node_classes(graph) if classes is None else classes
@@ -150,6 +150,8 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     for name, where, param, value, path in _file_params(graph, classes, names):
         if not param.must_exist:
             continue
+        if frame is not None and has_frame_pattern(value) and "$" not in value:
+            value, path = expand_frame(value, frame), expand_frame(path, frame)
         if _is_pattern(value):
             probed[name] = None                     # left to each frame's render
         elif not os.path.isfile(path):

@@ -116,7 +116,7 @@ def render_frames(graph, frames, workers: int | None = None, ocio=None, context_
     graph : Graph
         The shot's graph (frame patterns and ``${frame}`` in its parameters).
     frames : iterable of int
-        Frames to render (:func:`~trinodes.sequence.patterns.parse_frames` reads ``1001-1100``).
+        Frames to render (:func:`~trinodes.frames.parse_frames` reads ``1001-1100``).
     workers : int, optional
         Worker processes (default: one per core, at most one per frame).
     ocio, context_vars
@@ -157,9 +157,10 @@ def render_frames(graph, frames, workers: int | None = None, ocio=None, context_
     plan = ShotPlan.make(graph, frames, ocio, context_vars, disk_cache, options)
     workers, threads = plan_workers(workers, len(plan.frames))
     prepared = prepare_shot(plan, skip_bad_frames=skip_bad_frames)
+    plan.check_inputs(skip_bad_frames)  # every frame's inputs, before the first frame
     shot = ShotResult(frames=plan.frames, prepared=prepared.written, warnings=prepared.warnings,
                       workers=workers, threads=threads if workers > 1 else get_threads(),
-                      prepare_seconds=prepared.seconds)
+                      prepare_seconds=prepared.seconds, skipped=dict(plan.bad))
     start = time.perf_counter()
     try:
         if workers == 1:

@@ -31,13 +31,17 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..engine import registry
 from ..engine.cache import content_key
+from ..engine.execute import Executor
 from ..engine.graph import parse_ref
 from ..engine.params import Params
 from ..engine.plan import input_value
 from ..errors import Issue, StructureError, TrinodesError
-from ..names import NameTable
-from .patterns import frame_path, has_frame_pattern, parse_frames
+from ..files import file_identity
+from ..frames import frame_path, has_frame_pattern, parse_frames
+from ..method.structure import Structure
+from ..nodes.structure import SHOT_MODES, linear_rgb, mode_issues
 from .substitute import frame_graph
 
 __all__ = ["MODES", "HeldMode", "TrackMode", "mode_issues", "upstream_values", "upstream_keys",
@@ -59,8 +63,6 @@ def node_params(graph, name) -> Params:
     >>> node_params(g, "fit").k, node_params(g, "fit").mode
     (4, 'single')
     """
-    from ..engine import registry
-
     nd = graph.nodes[name]
     return registry.get(nd.op).resolve(nd.params)
 
@@ -68,8 +70,6 @@ def node_params(graph, name) -> Params:
 def _upstream(graph, name, frame, color):
     """An executor of the graph of ``frame``, node ``name``'s input references and the nodes
     they name."""
-    from ..engine.execute import Executor
-
     g = frame_graph(graph, frame)
     refs = dict(g.nodes[name].inputs)
     return Executor(g, color, frame=frame), refs, sorted({parse_ref(r)[0] for r in refs.values()})
@@ -103,9 +103,7 @@ class _Pool:
         self.points, self.weights, self.count = [], [], 0
 
     def add(self, image, mask) -> None:
-        from ..method.fit import color_histogram
-        from ..nodes.structure import linear_rgb
-
+        from ..method.fit import color_histogram  # numba: compiles on import
         weights = self.node._weights(image, mask, self.ctx)
         rgb = linear_rgb(image, self.ctx).reshape(-1, 3)
         flat = None if weights is None else np.asarray(weights, np.float32).ravel()
@@ -152,8 +150,6 @@ def _color_id(ctx) -> str:
 
 def _load_if(path, check):
     """The structure in ``path`` when it exists, parses and passes ``check(meta)``; else None."""
-    from ..method.structure import Structure
-
     if not path or not os.path.exists(path):
         return None
     try:
@@ -240,8 +236,6 @@ class TrackMode:
         return frame_path(ctx.path(p.structures), ctx.frame, field="structures")
 
     def key_extra(self, node, p, ctx) -> str:
-        from ..nodes.io import file_identity
-
         if ctx.frame is None:
             return "no frame"
         return file_identity(self.path(p, ctx))
@@ -262,14 +256,10 @@ class TrackMode:
         return tracked
 
 
-#: mode name -> what the mode does (``single`` is the node's own fit).
-MODES = NameTable("mode", {"frames": HeldMode(), "track": TrackMode()})
-
-
-def mode_issues(params: dict, where: str) -> list:
-    """Validation issues of ``fit_structure``'s shot parameters for its ``mode``."""
-    mode = MODES.get(params.get("mode"))
-    return [] if mode is None else mode.issues(params, where)
+#: mode name -> what the mode does (``single`` is the node's own fit): the table of
+#: :data:`trinodes.nodes.structure.SHOT_MODES`, filled here.
+MODES = SHOT_MODES
+MODES.update({"frames": HeldMode(), "track": TrackMode()})
 
 
 class ShotAccumulator:

@@ -1,17 +1,12 @@
-"""Frame patterns, frame ranges and per-frame graphs (``${frame}``, patterns in paths)."""
+"""Frame patterns and frame ranges (:mod:`trinodes.frames`)."""
 
-import doctest
-import importlib
 import random
 
 import pytest
 
-from trinodes.engine import Graph
 from trinodes.errors import ImageIOError, ValidationError
-from trinodes.sequence.patterns import (expand_frame, format_frames, frame_path,
-                                        has_frame_pattern, parse_frames, scan_frames)
-from trinodes.sequence.substitute import (frame_graph, frame_overrides, is_sequence_graph,
-                                          substitute_frame, template_graph)
+from trinodes.frames import (MAX_FRAMES, expand_frame, format_frames, frame_path,
+                             has_frame_pattern, parse_frames, scan_frames)
 
 
 @pytest.mark.parametrize("pattern, frame, expected", [
@@ -82,53 +77,46 @@ def test_format_frames_round_trips():
     assert format_frames(range(1001, 1101, 10)) == "1001-1091x10"
 
 
-def test_substitute_frame():
-    assert substitute_frame("grade.${frame}.cdl", 1001) == "grade.1001.cdl"
-    assert substitute_frame("${frame}", 7) == 7  # the whole value: an integer
-    assert substitute_frame("${frame:04d}", 7) == "0007"
-    assert substitute_frame({"a": ["x${frame}", 1.5]}, 2) == {"a": ["x2", 1.5]}
+def test_every_token_of_a_path_takes_the_frame():
+    assert expand_frame("v@/sh010.%03d.####.exr", 7) == "v7/sh010.007.0007.exr"
 
 
-def _graph():
-    g = Graph()
-    g.add("src", "read", path="plate.####.exr")
-    g.add("size", "pattern", width="${frame}", height=4)
-    g.add("st", "read_structure", path="shot/structure.####.json")
-    g.add("fit", "fit_structure", inputs={"image": "src"}, mode="track",
-          structures="track.####.json")
-    g.add("out", "write", inputs={"image": "src"}, path="out/v${frame:03d}.####.exr")
-    return g
+def test_scan_frames_reads_every_token_and_ignores_other_files(tmp_path):
+    for frame in (5, 6, 1234):
+        (tmp_path / f"v{frame:02d}.{frame:04d}.exr").write_text("")
+    (tmp_path / "v05.0006.exr").write_text("")           # tokens disagree: not a frame
+    (tmp_path / "v07.0007.png").write_text("")           # another extension
+    assert scan_frames(str(tmp_path / "v##.####.exr")) == [5, 6, 1234]
+    assert scan_frames(str(tmp_path / "still.exr")) == []
 
 
-def test_frame_graph_rewrites_params_and_keeps_self_expanding_patterns():
-    g = frame_graph(_graph(), 12)
-    params = {name: nd.params for name, nd in g.nodes.items()}
-    assert params["size"]["width"] == 12
-    assert params["st"]["path"] == "shot/structure.0012.json"  # read_structure: expanded here
-    assert params["src"]["path"] == "plate.####.exr"  # read/write/fit expand from ctx.frame
-    assert params["fit"]["structures"] == "track.####.json"
-    assert params["out"]["path"] == "out/v012.####.exr"
-    assert g.nodes["st"].meta == {"frame_params": {"path": "shot/structure.####.json"}}
-    assert g.validate() == []
+@pytest.mark.parametrize("text", ["1001-1100y2", "1001-1100:2", "1010-1001", "1001x2", "a-b",
+                                  "1001-", "1.5"])
+def test_range_syntax_is_narrower_than_fileseqs(text):
+    # fileseq reads all of these (fill/stagger steps, descending ranges); this syntax does not
+    with pytest.raises(ValidationError):
+        parse_frames(text, "reference_frames")
 
 
-def test_the_graph_of_another_frame_comes_from_any_frame_graph():
-    shot = _graph()
-    assert frame_graph(frame_graph(shot, 5), 9) == frame_graph(shot, 9)
-    assert template_graph(frame_graph(shot, 5)) == shot
-    assert frame_overrides(frame_graph(shot, 5), 5) == {}
+def test_a_range_at_the_limit_parses_and_one_past_it_does_not():
+    assert len(parse_frames(f"1-{MAX_FRAMES}")) == MAX_FRAMES
+    with pytest.raises(ValidationError, match="holds more than"):
+        parse_frames(f"0-{MAX_FRAMES}")
+    with pytest.raises(ValidationError, match="holds more than"):
+        parse_frames(f"1-{MAX_FRAMES},{MAX_FRAMES + 5}")
 
 
-def test_is_sequence_graph():
-    assert is_sequence_graph(_graph())
-    still = Graph()
-    still.add("src", "read", path="plate.exr")
-    assert not is_sequence_graph(still)
+def test_parse_frames_takes_an_integer_and_names_where_the_text_came_from():
+    assert parse_frames(1001) == [1001]
+    with pytest.raises(ValidationError) as info:
+        parse_frames(None, "/nodes/fit/params/reference_frames")
+    assert info.value.issues[0].location == "/nodes/fit/params/reference_frames"
 
 
-@pytest.mark.parametrize("module", ["patterns", "substitute", "shot", "track", "render", "local",
-                                    "command", "__init__"])
-def test_docstring_examples(module):
-    name = "trinodes.sequence" + ("" if module == "__init__" else f".{module}")
-    failures, _ = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
-    assert failures == 0
+def test_format_frames_writes_runs_and_strides():
+    assert format_frames([]) == ""
+    assert format_frames([7]) == "7"
+    assert format_frames([3, 1, 2, 2]) == "1-3"
+    assert format_frames([1, 3]) == "1,3"
+    assert format_frames([1, 2, 3, 10, 20, 30, 31]) == "1-3,10-30x10,31"
+    assert format_frames([-4, -2, 0]) == "-4-0x2"

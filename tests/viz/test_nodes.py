@@ -12,12 +12,7 @@ from trinodes.color.io import write_image
 from trinodes.engine import Graph, registry
 from trinodes.errors import NodeError, TrinodesError
 from trinodes.method.structure import Structure
-
-VIZ_TESTS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "viz")
-if VIZ_TESTS not in sys.path:
-    sys.path.insert(0, VIZ_TESTS)
-
-from viz_helpers import assert_picture, read_png  # noqa: E402
+from viz_helpers import assert_picture, read_png
 
 
 @pytest.fixture(scope="module")
@@ -102,5 +97,6 @@ def test_bad_use_is_reported(files):
 def test_loading_the_nodes_does_not_import_matplotlib():
     import subprocess
 
-    code = "import sys, trinodes.nodes; sys.exit('matplotlib' in sys.modules)"
+    code = ("import sys, trinodes; trinodes.load_builtin_nodes(); "
+            "sys.exit('matplotlib' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
