@@ -317,12 +317,15 @@ def chain_evaluator(executor, group, image_space: str, values=None):
     values = executor.values if values is None else values
 
     def evaluate(points):
-        points = np.asarray(points, np.float32)
-        image = Image(np.ascontiguousarray(points.reshape(-1, 1, 3)), image_space)
+        points = np.asarray(points, np.float32).reshape(-1, 3)
+        n = len(points)
+        width = max(1, min(n, 1024))        # rows of pixels, as kernels and OCIO split images
+        padded = np.concatenate([points, np.repeat(points[-1:], -n % width, axis=0)])
+        image = Image(np.ascontiguousarray(padded.reshape(-1, width, 3)), image_space)
         for name in group:
             image = _node_image(executor, name, image, values)
         evaluate.output_space = image.colorspace
-        return image.rgb.reshape(-1, 3)
+        return image.rgb.reshape(-1, 3)[:n]
 
     evaluate.output_space = None
     return evaluate
