@@ -7,7 +7,8 @@ log file) timestamped progress lines: one per frame of a shot, and one each 10 %
 frame's nodes. Then one summary line. Nothing at all when quiet. :class:`Log` is what a command
 prints at a log level (:data:`LOG_LEVELS`): errors, warnings, progress and results, debug details.
 
-Public API: :class:`Progress`, :class:`Log`, :data:`LOG_LEVELS`.
+Public API: :class:`Progress`, :class:`Log`, :data:`LOG_LEVELS`, :func:`compiling_notice`,
+:func:`quiet_notices`.
 """
 
 from __future__ import annotations
@@ -15,16 +16,48 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress", "Log", "LOG_LEVELS"]
+__all__ = ["Progress", "Log", "LOG_LEVELS", "compiling_notice", "quiet_notices", "COMPILING"]
 
 #: Log levels of the command line, least verbose first: ``error`` is ``--quiet`` (errors only),
 #: ``warning`` adds warnings, ``info`` (the default) progress, the summary and the written files,
 #: ``debug`` (``--verbose``) per-node timings and the colour set-up.
 LOG_LEVELS = ("error", "warning", "info", "debug")
 
+#: What :func:`compiling_notice` prints.
+COMPILING = "compiling kernels for this machine, first run only"
+
+_noticed = False
+
 
 def _stamp() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S")
+
+
+def compiling_notice(stream=None) -> None:
+    """Say once per process, on stderr, that kernels are being compiled (called by the kernels).
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> compiling_notice(out)
+    >>> compiling_notice(out)
+    >>> out.getvalue().count(COMPILING) <= 1
+    True
+    """
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    stream = stream or sys.stderr
+    stream.write(COMPILING + "\n")
+    stream.flush()
+
+
+def quiet_notices() -> None:
+    """No :func:`compiling_notice` in this process from now on (a command below ``info``)."""
+    global _noticed
+    _noticed = True
 
 
 class Progress:

@@ -2,7 +2,6 @@
 bake, and the filter of commands that print without a log."""
 
 import io
-import os
 import json
 import sys
 
@@ -89,9 +88,15 @@ def test_log_streams_drop_stdout_below_info_and_warnings_below_warning(monkeypat
 
 
 def test_bake_is_silent_but_for_errors_when_quiet(tmp_path, capsys):
-    graph = os.path.join(os.path.dirname(__file__), os.pardir, os.pardir, "graphs",
-                         "rotate_hue.json")
+    graph = {"trinodes_graph": 1, "nodes": {
+        "src": {"op": "pattern", "params": {"width": 8, "height": 4}},
+        "ev": {"op": "exposure", "inputs": {"image": "src"}, "params": {"stops": 0.5}},
+        "out": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out.exr"}}}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(graph))
     out = tmp_path / "look.clf"
-    assert main(["bake", graph, "--from", "recolor", "--to", "gamut", "-o", str(out),
-                 "--quiet"]) == 0
+    assert main(["bake", str(path), "--from", "ev", "--to", "ev", "-o", str(out), "--quiet"]) == 0
     assert capsys.readouterr() == ("", "") and out.is_file()
+    assert main(["bake", str(path), "--from", "ev", "--to", "nope", "-o", str(out),
+                 "--quiet"]) == 2
+    assert "nope" in capsys.readouterr().err

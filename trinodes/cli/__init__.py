@@ -26,6 +26,7 @@ import traceback
 
 from .. import __version__
 from ..errors import TrinodesError, ValidationError
+from ..progress import quiet_notices
 from .bake import add_bake_args, cmd_bake
 from .compare import add_compare_args, cmd_compare
 from .demo import add_demo_args, cmd_demo
@@ -93,6 +94,8 @@ def main(argv=None) -> int:
     # a render farm cancels with SIGTERM: unwind as for Ctrl-C (temporary files removed)
     previous = signal.signal(signal.SIGTERM, _interrupt) \
         if threading.current_thread() is threading.main_thread() else None
+    if getattr(args, "log_level", None) in ("error", "warning"):
+        quiet_notices()                     # the kernels' "compiling" line is information
     try:
         if LOGGED.get(args.command) is False:
             with log_streams(args.log_level):
