@@ -253,6 +253,9 @@ COMMANDS = {
     "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)",
              lambda p: _import("trinodes.bake").add_bake_args(p),
              lambda args: _import("trinodes.bake").cmd_bake(args)),
+    "edit": ("edit a graph's triangles in the browser (local editor)",
+             lambda p: _import("trinodes.editor.command").add_edit_args(p),
+             lambda args: _import("trinodes.editor.command").cmd_edit(args)),
     "demo": ("render the bundled example on the bundled photograph", lambda p: p.add_argument(
         "-o", "--output", default="trinodes-demo", help="output folder (default ./trinodes-demo)"),
         cmd_demo),

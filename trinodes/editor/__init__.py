@@ -1,0 +1,27 @@
+"""
+The editor
+==========
+
+``trinodes edit IMAGE_OR_GRAPH`` serves a local web page that shows the image through a display and
+view, its point cloud with the fitted triangles as handles, and re-renders as the triangles are
+dragged: a preview LUT applied in WebGL2 while dragging, the exact render of the proxy after the
+pointer is released. Save writes the graph; ``trinodes render`` of it gives the final image.
+
+Needs the ``edit`` extra (Starlette, uvicorn, websockets). This package sits on top of the others:
+nothing in trinodes imports it.
+
+Public API: :class:`~.session.EditSession`, :class:`~.session.EditState`,
+:func:`~.session.standard_graph` (:mod:`.session`), :func:`~.app.create_app` (:mod:`.app`),
+:func:`~.command.serve` and :func:`~.command.cmd_edit` (:mod:`.command`).
+"""
+
+__all__ = ["EditSession", "EditState", "standard_graph"]
+
+
+def __getattr__(name):
+    # lazy: the command line imports trinodes.editor.command for every command's parser
+    if name in __all__:
+        from . import session
+
+        return getattr(session, name)
+    raise AttributeError(name)

@@ -1,0 +1,266 @@
+"""
+The editor's web app (ASGI, Starlette)
+======================================
+
+Routes:
+
+- ``GET /``: the page; ``GET /static/...``: its own assets (``trinodes/editor/static``), nothing
+  else of the package;
+- ``GET /files/PATH``: a file of the folder of the graph being edited (no way out of it: 404);
+- ``GET /api/state``: the state, as ``window.trinodes.state()`` gives it;
+- ``POST /api/save`` and ``POST /api/export``: write the graph, or the look as ``.clf``;
+- ``WS /ws``: edits in, results out (:mod:`.protocol`).
+
+Every websocket and POST must come from the page's own origin (``Origin`` header; 403 otherwise),
+the ``Host`` must be the loopback address it listens on, request bodies are capped at
+:data:`MAX_BODY` bytes and websocket messages at :data:`MAX_MESSAGE`.
+
+Public API: :func:`create_app`, :data:`MAX_BODY`, :data:`MAX_MESSAGE`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import time
+
+from starlette.applications import Starlette
+from starlette.middleware import Middleware
+from starlette.middleware.trustedhost import TrustedHostMiddleware
+from starlette.responses import FileResponse, JSONResponse, PlainTextResponse
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
+
+from ..errors import TrinodesError
+from .protocol import pack, state_from
+from .session import EditState
+
+__all__ = ["MAX_BODY", "MAX_MESSAGE", "STATIC", "create_app"]
+
+#: Largest request body accepted (the page posts a state: a few kB).
+MAX_BODY = 1 << 20
+
+#: Largest websocket message accepted from the page.
+MAX_MESSAGE = 1 << 20
+
+#: The page's own assets.
+STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
+
+
+class Client:
+    """One page: the latest edit it asked for, rendered by one worker task (latest wins)."""
+
+    def __init__(self, ws, session, stats):
+        self.ws, self.session, self.stats = ws, session, stats
+        self.pending = None            # (seq, state, final, received_at) not yet rendered
+        self.wake = asyncio.Event()
+        self.sent_lock = asyncio.Lock()
+
+    async def send(self, data) -> None:
+        async with self.sent_lock:
+            if isinstance(data, bytes):
+                await self.ws.send_bytes(data)
+            else:
+                await self.ws.send_text(json.dumps(data))
+
+    def submit(self, seq, state, final, received) -> None:
+        self.pending = (seq, state, final, received)   # a newer edit replaces one not started
+        self.wake.set()
+
+    async def worker(self) -> None:
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            job, self.pending = self.pending, None
+            if job is None:
+                continue
+            seq, state, final, received = job
+            try:
+                await self.render(seq, state, final, received)
+            except TrinodesError as exc:
+                await self.send({"type": "error", "seq": seq, "message": str(exc)})
+
+    async def render(self, seq, state, final, received) -> None:
+        session = self.session
+        await asyncio.to_thread(session.set_state, state)
+        target = session.state_dict(state)["structure"]
+        code = await asyncio.to_thread(session.preview_lut, state)
+        header = {"type": "lut", "seq": seq, "final": final, "structure": target,
+                  "vertex_colors": session.display_colors(target["vertices"]).tolist(),
+                  "shader": code.header()}
+        data = pack(header, [code.payload])
+        await self.send(data)
+        self.stats["lut"].append(time.perf_counter() - received)
+        if not final or self.pending is not None:
+            return                     # a newer edit is waiting: it is rendered instead
+        start = time.perf_counter()
+        rgb = await asyncio.to_thread(session.exact_render, state)
+        h, w = rgb.shape[:2]
+        await self.send(pack({"type": "exact", "seq": seq, "width": w, "height": h},
+                             [rgb.astype("<f2").tobytes()]))
+        self.stats["exact"].append(time.perf_counter() - start)
+
+
+def _allowed_origins(host, port) -> set:
+    return {f"http://{h}:{port}" for h in (host, "127.0.0.1", "localhost")}
+
+
+def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
+    """The ASGI app serving ``session`` (an :class:`~trinodes.editor.session.EditSession`).
+
+    ``port_ref``: a one-item list holding the port it listens on (known once bound), for the
+    ``Origin`` check.
+    """
+    port_ref = port_ref if port_ref is not None else [0]
+    folder = os.path.realpath(os.path.dirname(session.output))
+    stats = {"lut": [], "exact": []}
+
+    def origin_ok(headers) -> bool:
+        return headers.get("origin") in _allowed_origins(host, port_ref[0])
+
+    async def index(request):
+        return FileResponse(os.path.join(STATIC, "index.html"),
+                            headers={"Cache-Control": "no-store"})
+
+    async def files(request):
+        rel = request.path_params["path"]
+        path = os.path.realpath(os.path.join(folder, rel))
+        if os.path.commonpath([folder, path]) != folder or not os.path.isfile(path):
+            return PlainTextResponse("not found", status_code=404)
+        return FileResponse(path)
+
+    async def body_json(request):
+        if not origin_ok(request.headers):
+            return None, PlainTextResponse("forbidden: foreign origin", status_code=403)
+        length = request.headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > MAX_BODY):
+            return None, PlainTextResponse("request too large", status_code=413)
+        body = b""
+        async for chunk in request.stream():
+            body += chunk
+            if len(body) > MAX_BODY:
+                return None, PlainTextResponse("request too large", status_code=413)
+        try:
+            return (json.loads(body) if body else {}), None
+        except ValueError:
+            return None, PlainTextResponse("not JSON", status_code=400)
+
+    async def api_state(request):
+        return JSONResponse(session.state_dict())
+
+    async def api_save(request):
+        message, error = await body_json(request)
+        if error is not None:
+            return error
+        try:
+            state = state_from(message, session.state)
+            path = await asyncio.to_thread(session.save, state)
+        except TrinodesError as exc:
+            return JSONResponse({"error": str(exc)}, status_code=400)
+        return JSONResponse({"saved": path, "url": f"/files/{os.path.basename(path)}"})
+
+    async def api_export(request):
+        message, error = await body_json(request)
+        if error is not None:
+            return error
+        stem = os.path.splitext(os.path.basename(session.output))[0]
+        stem = stem.removesuffix(".trinodes")
+        path = os.path.join(folder, f"{stem}.look.clf")
+        try:
+            state = state_from(message, session.state)
+            await asyncio.to_thread(session.export_look, path, state)
+        except TrinodesError as exc:
+            return JSONResponse({"error": str(exc)}, status_code=400)
+        return JSONResponse({"saved": path, "url": f"/files/{os.path.basename(path)}"})
+
+    async def api_stats(request):
+        return JSONResponse(stats)
+
+    async def websocket(ws: WebSocket):
+        if not origin_ok(ws.headers):
+            await ws.close(code=1008)            # before accept: the handshake gets 403
+            return
+        await ws.accept()
+        client = Client(ws, session, stats)
+        task = asyncio.create_task(client.worker())
+        try:
+            await _hello(client)
+            while True:
+                text = await ws.receive_text()
+                received = time.perf_counter()
+                if len(text) > MAX_MESSAGE:
+                    await client.send({"type": "error", "message": "message too large"})
+                    continue
+                try:
+                    message = json.loads(text)
+                    await _handle(client, message, received)
+                except (ValueError, TrinodesError) as exc:
+                    await client.send({"type": "error", "seq": _seq(_json_or_none(text)),
+                                       "message": str(exc)})
+        except WebSocketDisconnect:
+            pass
+        finally:
+            task.cancel()
+
+    routes = [Route("/", index), Route("/index.html", index),
+              Route("/files/{path:path}", files),
+              Route("/api/state", api_state), Route("/api/stats", api_stats),
+              Route("/api/save", api_save, methods=["POST"]),
+              Route("/api/export", api_export, methods=["POST"]),
+              WebSocketRoute("/ws", websocket),
+              Mount("/static", StaticFiles(directory=STATIC), name="static")]
+    middleware = [Middleware(TrustedHostMiddleware, allowed_hosts=[host, "127.0.0.1", "localhost"])]
+    app = Starlette(routes=routes, middleware=middleware)
+    app.state.session, app.state.stats = session, stats
+    return app
+
+
+def _json_or_none(text):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return None
+
+
+def _seq(message):
+    return message.get("seq") if isinstance(message, dict) else None
+
+
+async def _hello(client) -> None:
+    session = client.session
+    info = await asyncio.to_thread(session.info)
+    await client.send({"type": "init", "info": info, "state": session.state_dict()})
+    rgb = session.proxy_rgb()
+    h, w = rgb.shape[:2]
+    await client.send(pack({"type": "source", "width": w, "height": h},
+                           [rgb.astype("<f2").tobytes()]))
+    await _send_display(client)
+    client.submit(0, EditState.from_message({}, session.state), True, time.perf_counter())
+
+
+async def _send_display(client) -> None:
+    session = client.session
+    code = await asyncio.to_thread(session.display_shader)
+    points, colors = await asyncio.to_thread(session.cloud)
+    vertices = session.state_dict()["structure"]["vertices"]
+    await client.send(pack({"type": "display", "display": session.display, "view": session.view,
+                            "shader": code.header(), "points": len(points),
+                            "vertex_colors": session.display_colors(vertices).tolist()},
+                           [code.payload, points.astype("<f4").tobytes(), colors.tobytes()]))
+
+
+async def _handle(client, message, received) -> None:
+    if not isinstance(message, dict):
+        raise ValueError("expected a JSON object")  # noqa: TRY004 (reported to the page)
+    kind = message.get("type")
+    if kind == "edit":
+        state = state_from(message, client.session.state)
+        client.submit(message.get("seq"), state, bool(message.get("final", True)), received)
+    elif kind == "display":
+        await asyncio.to_thread(client.session.set_display, message.get("display"),
+                                message.get("view"))
+        await _send_display(client)
+    else:
+        raise ValueError(f"unknown message type {kind!r}")
