@@ -448,6 +448,7 @@ class EditSession:
 
     def save(self, state: EditState | None = None) -> str:
         """Write the graph with ``state``'s parameters to :attr:`output`, atomically."""
+        self.target(state or self.state)          # edits that do not apply are refused
         g = self.saved_graph(state)
         g.check(ocio=self.ocio, context_vars=self.context_vars)
         if os.path.abspath(g.path or "") != self.output:

@@ -1,0 +1,43 @@
+"""``trinodes edit`` on the command line: the serving line, clean shutdown, bad input."""
+
+import os
+import signal
+import subprocess
+import sys
+
+import httpx
+
+
+def _start(args, cwd):
+    env = dict(os.environ)
+    return subprocess.Popen([sys.executable, "-m", "trinodes.cli", "edit", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
+                            env=env)
+
+
+def test_serves_then_stops_cleanly_on_sigterm_and_ctrl_c(photo_path, tmp_path):
+    for sig, status in ((signal.SIGTERM, 143), (signal.SIGINT, 130)):
+        proc = _start([photo_path, "-k", "2", "--port", "0", "--no-open"], tmp_path)
+        try:
+            line = proc.stdout.readline()
+            assert line.startswith("serving http://127.0.0.1:") and line.endswith("/\n"), line
+            url = line.split()[1]
+            assert httpx.get(url).status_code == 200
+            proc.send_signal(sig)
+            _, err = proc.communicate(timeout=30)
+        finally:
+            proc.kill()
+        assert proc.returncode == status, err
+        assert "Traceback" not in err
+        assert not any(name.startswith("trinodes-edit-") for name in os.listdir(tmp_path))
+
+
+def test_bad_input_is_one_line_exit_2(tmp_path):
+    proc = _start([str(tmp_path / "missing.png"), "--no-open"], tmp_path)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and err.count("\n") == 1 and "no such file" in err
+    graph = tmp_path / "g.json"
+    graph.write_text('{"trinodes_graph": 1, "nodes": {"p": {"op": "pattern"}}}')
+    proc = _start([str(graph), "--no-open"], tmp_path)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "edit_structure" in err

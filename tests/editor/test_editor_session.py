@@ -1,0 +1,166 @@
+"""The editor's render session: section, proxy, preview LUT, exact render, save."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from trinodes.editor.protocol import pack, unpack
+from trinodes.editor.session import EditSession, EditState, find_section, split_edits, standard_graph
+from trinodes.editor.shader import gpu_shader, lut_shader, pick_view
+from trinodes.engine.graph import Graph
+from trinodes.errors import TrinodesError, ValidationError
+
+
+@pytest.fixture(scope="module")
+def session(photo_path):
+    s = EditSession(standard_graph(photo_path, k=3))
+    yield s
+    s.close()
+
+
+def test_standard_graph_and_section(photo_path):
+    g = standard_graph(photo_path, k=2)
+    assert g.path == os.path.splitext(photo_path)[0] + ".trinodes.json"
+    assert [g.nodes[n].op for n in ("src", "fit", "edit", "rec", "filter", "gamut", "out")] == [
+        "read", "fit_structure", "edit_structure", "recolor", "structural_filter",
+        "gamut_reproject", "write"]
+    assert g.nodes["out"].params == {"path": "coffee.edit.exr", "bit_depth": "half"}
+    assert find_section(g) == ("edit", ["rec", "filter", "gamut"])
+
+
+def test_graph_without_an_edit_is_refused():
+    g = Graph()
+    g.add("src", "pattern", width=4, height=4)
+    with pytest.raises(ValidationError, match="edit_structure"):
+        find_section(g)
+
+
+def test_session_defaults(session):
+    assert session.proxy is session.source          # 160 px wide: the proxy is the image
+    assert session.display_referred                 # an 8-bit PNG
+    assert (session.display, session.view) == pick_view(session.color, True)
+    state = session.state_dict()
+    assert state["edits"] == [] and state["filter"] == {"factor": 1.0}
+    assert state["gamut"] == {"method": "preserve_hue"}
+    assert state["structure"]["trinodes_structure"] == 1 and len(state["structure"]["vertices"]) == 3
+
+
+def test_proxy_is_resized(photo_path):
+    s = EditSession(standard_graph(photo_path, k=2), proxy_size=64)
+    try:
+        h, w = s.proxy.pixels.shape[:2]
+        assert max(h, w) == 64 and s.source.pixels.shape[1] == 160
+        assert s.exact_render(s.state).shape == (h, w, 3)
+        # the fit is the full image's
+        assert s.structure == s.graph.evaluate("fit")
+    finally:
+        s.close()
+
+
+def test_exact_render_follows_the_edit_and_the_preview_lut_matches_it(session):
+    base = session.exact_render(session.state)
+    np.testing.assert_allclose(base, session.proxy_rgb(), atol=2e-3)   # default: near identity
+    state = EditState([{"triangle": 0, "rotate_deg": 40}], session.state.filter,
+                      session.state.gamut)
+    edited = session.exact_render(state)
+    assert np.abs(edited - base).max() > 0.02
+    from trinodes.engine.preview import preview_processor
+
+    transform, _ = session.preview_transform(state)
+    lut = session.color.apply(preview_processor(transform), session.proxy_rgb())
+    assert np.percentile(np.abs(lut - edited), 99) < 0.06   # interpolation error (docs/speed.md)
+
+
+def test_preview_lut_is_ocio_glsl_es_3(session):
+    code = session.preview_lut(session.state)
+    assert "vec4 trinodesLut(vec4 inPixel)" in code.text and "sampler3D" in code.text
+    (tex,) = code.textures
+    assert tex["dims"] == 3 and tex["width"] == session.lut_size
+    assert len(code.payload) == 4 * tex["count"] == 4 * 3 * session.lut_size ** 3
+    display = session.display_shader()
+    assert "vec4 trinodesDisplay(vec4 inPixel)" in display.text
+
+
+def test_gpu_shader_textures_of_a_1d_lut():
+    import PyOpenColorIO as ocio
+
+    lut = ocio.Lut1DTransform(length=4096)
+    for i in range(4096):
+        x = (i / 4095) ** 2
+        lut.setValue(i, x, x, x)
+    code = gpu_shader(ocio.GroupTransform([lut]), "one")
+    assert code.textures and code.textures[0]["dims"] in (1, 2)
+    assert len(code.payload) == 4 * sum(t["count"] for t in code.textures)
+    assert lut_shader(ocio.GroupTransform([])).textures == []
+
+
+def test_bad_edit_is_refused_and_changes_nothing(session):
+    before = session.state
+    with pytest.raises(TrinodesError, match="rotate_deg"):
+        session.set_state(EditState([{"triangle": 0, "rotate_deg": "a lot"}], before.filter,
+                                    before.gamut))
+    with pytest.raises(TrinodesError):
+        session.set_state(EditState([], {"factor": -3}, before.gamut))
+    assert session.state is before
+
+
+def test_split_edits(session):
+    s = session.structure
+    prefix, values = split_edits(s, [{"white": [1, 1, 0.9]}, {"triangle": 0, "rotate_deg": 10},
+                                     {"triangle": 0, "rotate_deg": 5, "scale_radius": 2}])
+    assert prefix == [{"white": [1, 1, 0.9]}]
+    assert values[0] == {"rotate_deg": 15.0, "scale_radius": 2.0, "scale_height": 1.0}
+    assert values[1] == {"rotate_deg": 0.0, "scale_radius": 1.0, "scale_height": 1.0}
+
+
+def test_cloud(session):
+    points, colors = session.cloud()
+    assert points.dtype == np.float32 and colors.dtype == np.uint8
+    assert 0 < len(points) <= 200_000 and colors.shape == points.shape
+
+
+def test_save_changes_only_the_edited_params(photo_path, tmp_path):
+    graph_path = str(tmp_path / "look.json")
+    g = standard_graph(photo_path, k=2, graph_path=graph_path)
+    g.extra["meta"] = {"note": "kept"}
+    g.save(graph_path)
+    s = EditSession(Graph.load(graph_path))
+    try:
+        state = EditState([{"triangle": 1, "rotate_deg": -20}], {"factor": [1.0, 0.5]},
+                          {"method": "clip"})
+        assert s.save(state) == graph_path
+    finally:
+        s.close()
+    before, after = g.to_dict(), json.load(open(graph_path))
+    assert after["nodes"]["edit"]["params"]["edits"] == state.edits
+    assert after["nodes"]["filter"]["params"] == {"factor": [1.0, 0.5]}
+    assert after["nodes"]["gamut"]["params"] == {"method": "clip"}
+    for name in ("edit", "filter", "gamut"):
+        before["nodes"][name].pop("params"), after["nodes"][name].pop("params")
+    assert after == json.loads(json.dumps(before))
+
+
+def test_save_elsewhere_rebases_paths(photo_path, tmp_path):
+    s = EditSession(standard_graph(photo_path, k=2), output=str(tmp_path / "sub" / "g.json"))
+    try:
+        saved = Graph.load(s.save())
+    finally:
+        s.close()
+    src = saved.nodes["src"].params["path"]
+    assert os.path.samefile(os.path.join(saved.base_dir, src), photo_path)
+
+
+def test_export_look(session, tmp_path):
+    path = session.export_look(str(tmp_path / "look.clf"))
+    assert os.path.getsize(path) > 1000
+
+
+def test_pack_unpack_alignment():
+    data = pack({"type": "t", "n": 1}, [b"abcde", np.arange(3, dtype=np.float32).tobytes()])
+    header, parts = unpack(data)
+    assert header["type"] == "t" and parts[0] == b"abcde"
+    base = len(data) - sum(len(p) + (-len(p)) % 8 for p in parts)
+    assert base % 8 == 0 and all(p["offset"] % 8 == 0 for p in header["parts"])
+    assert np.frombuffer(parts[1], np.float32).tolist() == [0.0, 1.0, 2.0]
