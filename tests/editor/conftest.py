@@ -54,7 +54,7 @@ class Served:
 
 @pytest.fixture(scope="module")
 def photo_path(tmp_path_factory):
-    return small_copy("coffee.png", tmp_path_factory.mktemp("editor"), 160)
+    return small_copy("starry_night.jpg", tmp_path_factory.mktemp("editor"), 320)
 
 
 @pytest.fixture(scope="module")

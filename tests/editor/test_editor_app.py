@@ -28,7 +28,7 @@ def test_nothing_outside_the_graph_folder_and_the_assets(served, path):
 
 
 def test_files_of_the_graph_folder(served, photo_path):
-    r = httpx.get(served.url + "files/coffee.png")
+    r = httpx.get(served.url + "files/starry_night.png")
     assert r.status_code == 200 and r.content == open(photo_path, "rb").read()
 
 

@@ -26,7 +26,7 @@ def test_standard_graph_and_section(photo_path):
     assert [g.nodes[n].op for n in ("src", "fit", "edit", "rec", "filter", "gamut", "out")] == [
         "read", "fit_structure", "edit_structure", "recolor", "structural_filter",
         "gamut_reproject", "write"]
-    assert g.nodes["out"].params == {"path": "coffee.edit.exr", "bit_depth": "half"}
+    assert g.nodes["out"].params == {"path": "starry_night.edit.exr", "bit_depth": "half"}
     assert find_section(g) == ("edit", ["rec", "filter", "gamut"])
 
 
@@ -38,7 +38,7 @@ def test_graph_without_an_edit_is_refused():
 
 
 def test_session_defaults(session):
-    assert session.proxy is session.source          # 160 px wide: the proxy is the image
+    assert session.proxy is session.source          # 320 px wide: the proxy is the image
     assert session.display_referred                 # an 8-bit PNG
     assert (session.display, session.view) == pick_view(session.color, True)
     state = session.state_dict()
@@ -51,7 +51,7 @@ def test_proxy_is_resized(photo_path):
     s = EditSession(standard_graph(photo_path, k=2), proxy_size=64)
     try:
         h, w = s.proxy.pixels.shape[:2]
-        assert max(h, w) == 64 and s.source.pixels.shape[1] == 160
+        assert max(h, w) == 64 and s.source.pixels.shape[1] == 320
         assert s.exact_render(s.state).shape == (h, w, 3)
         # the fit is the full image's
         assert s.structure == s.graph.evaluate("fit")

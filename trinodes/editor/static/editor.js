@@ -245,8 +245,8 @@ class CloudView {
 
   oblique() {
     const d = this.black.distanceTo(this.white);
-    const pos = this.mid.clone().addScaledVector(this.a, 0.75 * d).addScaledVector(this.u, 0.45 * d)
-      .addScaledVector(this.v, -0.3 * d);
+    const pos = this.mid.clone().addScaledVector(this.a, 1.1 * d).addScaledVector(this.u, 0.9 * d)
+      .addScaledVector(this.v, -0.5 * d);
     this.camera.position.copy(pos);
     this.controls.update();
     this.render();
@@ -285,7 +285,8 @@ class CloudView {
         color, transparent: true, opacity: 0.22, side: THREE.DoubleSide, depthWrite: false }));
       const edges = new THREE.LineLoop(tri.clone(), new THREE.LineBasicMaterial({ color }));
       const handle = new THREE.Mesh(new THREE.SphereGeometry(0.025 * d, 16, 12),
-                                    new THREE.MeshBasicMaterial({ color }));
+                                    new THREE.MeshBasicMaterial({ color, depthTest: false }));
+      handle.renderOrder = 10;                 // drawn over the cloud: always grabbable
       handle.position.copy(p);
       handle.userData.triangle = i;
       this.triangles.push(face, edges);

@@ -1,0 +1,146 @@
+"""The editor's page in real Chromium (WebGL2 by SwiftShader): drag, undo, save, local only."""
+
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+SCREENSHOT = os.environ.get("TRINODES_EDITOR_SCREENSHOT")   # also save the screenshot there
+
+
+@pytest.fixture(scope="module")
+def page(browser, served):
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.requests = []
+    page.on("request", lambda r: page.requests.append(r.url))
+    page.on("websocket", lambda ws: page.requests.append(ws.url))
+    page.errors = []
+    page.on("pageerror", lambda e: page.errors.append(str(e)))
+    page.goto(served.url)
+    page.wait_for_function("window.trinodes && window.trinodes.firstImage() !== null",
+                           timeout=30_000)
+    page.evaluate("window.trinodes.idle()")
+    yield page
+    page.close()
+
+
+def pixels(page, mode=None):
+    p = page.evaluate("(m) => window.trinodes.previewPixels(m)", mode)
+    return np.array(p["data"], np.uint8).reshape(p["height"], p["width"], 4)
+
+
+def on_display(session, rgb, transform=None):
+    """``rgb`` (working space) through ``transform`` and the page's display/view: 8-bit, on the
+    CPU (OCIO), from half floats as the page gets them."""
+    import PyOpenColorIO as ocio
+
+    color = session.color
+    view = ocio.DisplayViewTransform(src=color.working_space, display=session.display,
+                                     view=session.view)
+    group = ocio.GroupTransform(([transform] if transform is not None else []) + [view])
+    proc = color.config.getProcessor(group).getDefaultCPUProcessor()
+    half = np.ascontiguousarray(np.asarray(rgb, np.float16).astype(np.float32))
+    out = color.apply(proc, half)
+    return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.int16)
+
+
+def drag(page, triangle, path):
+    h = page.evaluate("window.trinodes.handles()")[triangle]
+    page.mouse.move(h["x"], h["y"])
+    page.mouse.down()
+    for dx, dy in path:
+        page.mouse.move(h["x"] + dx, h["y"] + dy)
+    page.mouse.up()
+    page.evaluate("window.trinodes.idle()")
+
+
+def test_first_image_is_the_exact_render_through_the_display(page, served):
+    session = served.session
+    shown = pixels(page)
+    h, w = session.proxy.pixels.shape[:2]
+    assert shown.shape == (h, w, 4) and (shown[..., 3] == 255).all()
+    expected = on_display(session, session.exact_render(session.state))
+    assert np.abs(shown[..., :3] - expected).max() <= 1
+    state = page.evaluate("window.trinodes.state()")
+    assert (state["display"], state["view"]) == (session.display, session.view)
+    assert state["edits"] == [] and state["gamut"] == {"method": "preserve_hue"}
+    for testid in ("preview", "cloud", "save", "undo", "redo", "before-after"):
+        assert page.get_by_test_id(testid).count() == 1
+
+
+def test_drag_undo_redo_save(page, served, tmp_path):
+    from trinodes.cli import main
+    from trinodes.editor.session import EditState
+
+    session = served.session
+    original, state0 = pixels(page), page.evaluate("window.trinodes.state()")
+    share = session.structure.meta["fit"]["share"]
+    t = int(np.argmax(share))
+    drag(page, t, [(4 * i, -3 * i) for i in range(1, 16)] + [(60, -20)])
+    state1 = page.evaluate("window.trinodes.state()")
+    assert state1["edits"] and state1["edits"][0]["triangle"] == t
+    assert state1["structure"]["vertices"][t] != state0["structure"]["vertices"][t]
+    edited = pixels(page)
+    assert np.abs(edited.astype(int) - original).max() > 10
+
+    # the preview LUT path matches OCIO's CPU processor of the same baked transform
+    state = EditState(state1["edits"], state1["filter"], state1["gamut"])
+    transform, _ = session.preview_transform(state)
+    lut = pixels(page, "lut")[..., :3].astype(np.int16)
+    diff = np.abs(lut - on_display(session, session.proxy_rgb(), transform))
+    assert diff.max() <= 1, diff.max()
+
+    # save, then `trinodes render` of the saved file matches the page
+    page.get_by_test_id("save").click()
+    page.wait_for_function("document.getElementById('status').textContent.startsWith('wrote')")
+    import json
+
+    saved = json.load(open(session.output))
+    assert saved["nodes"]["edit"]["params"]["edits"] == state1["edits"]
+    assert main(["render", session.output, "--quiet"]) == 0
+    from trinodes.color.io import read_image
+
+    out = os.path.join(os.path.dirname(session.output), saved["nodes"]["out"]["params"]["path"])
+    rendered = read_image(out, session.color, colorspace=session.color.working_space)
+    diff = np.abs(edited[..., :3].astype(np.int16) - on_display(session, rendered.rgb))
+    assert np.percentile(diff, 99) <= 2, np.percentile(diff, 99)
+
+    page.get_by_test_id("undo").click()
+    page.evaluate("window.trinodes.idle()")
+    assert page.evaluate("window.trinodes.state()")["edits"] == []
+    assert np.array_equal(pixels(page), original)
+    page.keyboard.press("Shift+Control+z")
+    page.evaluate("window.trinodes.idle()")
+    assert page.evaluate("window.trinodes.state()")["edits"] == state1["edits"]
+    assert np.array_equal(pixels(page), edited)
+    page.keyboard.press("Control+z")
+    page.evaluate("window.trinodes.idle()")
+    assert np.array_equal(pixels(page), original)
+
+
+def test_before_after_and_wipe_leave_previewPixels(page):
+    drag(page, 0, [(10, 10), (30, 25)])
+    edited = pixels(page)
+    page.keyboard.press("b")
+    assert page.get_by_test_id("before-after").inner_text() == "Before"
+    assert np.array_equal(pixels(page), edited)
+    page.keyboard.press("b")
+    page.locator("#wipe").fill("0.5")
+    assert np.array_equal(pixels(page), edited)
+    page.locator("#wipe").fill("0")
+
+
+def test_screenshot(page, tmp_path):
+    page.evaluate("window.trinodes.idle()")
+    path = str(tmp_path / "editor.png")
+    page.screenshot(path=path)
+    assert os.path.getsize(path) > 10_000
+    if SCREENSHOT:
+        shutil.copyfile(path, SCREENSHOT)
+
+
+def test_requests_stay_on_the_machine(page, served):
+    assert page.requests and not page.errors, page.errors
+    local = ("http://127.0.0.1:", "ws://127.0.0.1:", "data:")
+    assert all(u.startswith(local) for u in page.requests), page.requests
