@@ -2,12 +2,12 @@
 
 import asyncio
 import json
+import pathlib
 
 import httpx
 import pytest
 
 from trinodes.editor.app import MAX_BODY
-from trinodes.editor.protocol import unpack
 
 websockets = pytest.importorskip("websockets")
 
@@ -29,7 +29,7 @@ def test_nothing_outside_the_graph_folder_and_the_assets(served, path):
 
 def test_files_of_the_graph_folder(served, photo_path):
     r = httpx.get(served.url + "files/starry_night.png")
-    assert r.status_code == 200 and r.content == open(photo_path, "rb").read()
+    assert r.status_code == 200 and r.content == pathlib.Path(photo_path).read_bytes()
 
 
 def test_foreign_origin_post_is_403(served):
@@ -71,26 +71,32 @@ def test_foreign_origin_websocket_is_403(served):
         assert info.value.response.status_code == 403
 
 
+def _kind(message):
+    assert isinstance(message, str)
+    return json.loads(message)
+
+
 def test_websocket_edit_gets_lut_then_exact_latest_wins(served):
     async def talk():
         async with websockets.connect(_ws_url(served), origin=served.origin,
                                       max_size=None) as ws:
             seen = []
             while "exact" not in seen:         # init, source, display, lut and exact of seq 0
-                m = await ws.recv()
-                seen.append(json.loads(m)["type"] if isinstance(m, str) else unpack(m)[0]["type"])
+                seen.append(_kind(await ws.recv())["type"])
             assert seen[:3] == ["init", "source", "display"]
             for seq in range(1, 6):            # a burst of moves, then the release
                 await ws.send(json.dumps({"type": "edit", "seq": seq, "final": seq == 5,
                                           "edits": [{"triangle": 0, "rotate_deg": 4.0 * seq}]}))
             got = []
             while True:
-                header, parts = unpack(await ws.recv())
+                header = _kind(await ws.recv())
                 got.append((header["type"], header["seq"]))
                 if header["type"] == "exact":
-                    return got, header, parts
+                    return got, header
 
-    got, header, parts = asyncio.run(talk())
+    got, header = asyncio.run(talk())
     assert got[-1] == ("exact", 5) and ("lut", 5) in got
     assert [t for t, _ in got].count("exact") == 1     # only the position at release
-    assert len(parts[0]) == header["width"] * header["height"] * 3 * 2
+    data = httpx.get(served.url + header["url"].lstrip("/")).content
+    assert len(data) == header["width"] * header["height"] * 3 * 2
+    assert httpx.get(served.url + "api/image/exact-nope-1").status_code == 404

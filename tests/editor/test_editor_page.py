@@ -1,6 +1,8 @@
 """The editor's page in real Chromium (WebGL2 by SwiftShader): drag, undo, save, local only."""
 
+import json
 import os
+import pathlib
 import shutil
 
 import numpy as np
@@ -94,9 +96,7 @@ def test_drag_undo_redo_save(page, served, tmp_path):
     # save, then `trinodes render` of the saved file matches the page
     page.get_by_test_id("save").click()
     page.wait_for_function("document.getElementById('status').textContent.startsWith('wrote')")
-    import json
-
-    saved = json.load(open(session.output))
+    saved = json.loads(pathlib.Path(session.output).read_text())
     assert saved["nodes"]["edit"]["params"]["edits"] == state1["edits"]
     assert main(["render", session.output, "--quiet"]) == 0
     from trinodes.color.io import read_image

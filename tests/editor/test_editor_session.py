@@ -2,12 +2,18 @@
 
 import json
 import os
+import pathlib
 
 import numpy as np
 import pytest
 
-from trinodes.editor.protocol import pack, unpack
-from trinodes.editor.session import EditSession, EditState, find_section, split_edits, standard_graph
+from trinodes.editor.session import (
+    EditSession,
+    EditState,
+    find_section,
+    split_edits,
+    standard_graph,
+)
 from trinodes.editor.shader import gpu_shader, lut_shader, pick_view
 from trinodes.engine.graph import Graph
 from trinodes.errors import TrinodesError, ValidationError
@@ -133,7 +139,7 @@ def test_save_changes_only_the_edited_params(photo_path, tmp_path):
         assert s.save(state) == graph_path
     finally:
         s.close()
-    before, after = g.to_dict(), json.load(open(graph_path))
+    before, after = g.to_dict(), json.loads(pathlib.Path(graph_path).read_text())
     assert after["nodes"]["edit"]["params"]["edits"] == state.edits
     assert after["nodes"]["filter"]["params"] == {"factor": [1.0, 0.5]}
     assert after["nodes"]["gamut"]["params"] == {"method": "clip"}
@@ -155,12 +161,3 @@ def test_save_elsewhere_rebases_paths(photo_path, tmp_path):
 def test_export_look(session, tmp_path):
     path = session.export_look(str(tmp_path / "look.clf"))
     assert os.path.getsize(path) > 1000
-
-
-def test_pack_unpack_alignment():
-    data = pack({"type": "t", "n": 1}, [b"abcde", np.arange(3, dtype=np.float32).tobytes()])
-    header, parts = unpack(data)
-    assert header["type"] == "t" and parts[0] == b"abcde"
-    base = len(data) - sum(len(p) + (-len(p)) % 8 for p in parts)
-    assert base % 8 == 0 and all(p["offset"] % 8 == 0 for p in header["parts"])
-    assert np.frombuffer(parts[1], np.float32).tolist() == [0.0, 1.0, 2.0]

@@ -8,6 +8,8 @@ Routes:
   else of the package;
 - ``GET /files/PATH``: a file of the folder of the graph being edited (no way out of it: 404);
 - ``GET /api/state``: the state, as ``window.trinodes.state()`` gives it;
+- ``GET /api/image/NAME``: the proxy (``source``) or an exact render the websocket announced,
+  half float RGB;
 - ``POST /api/save`` and ``POST /api/export``: write the graph, or the look as ``.clf``;
 - ``WS /ws``: edits in, results out (:mod:`.protocol`).
 
@@ -23,18 +25,20 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import secrets
 import time
+from collections import OrderedDict
 
 from starlette.applications import Starlette
 from starlette.middleware import Middleware
 from starlette.middleware.trustedhost import TrustedHostMiddleware
-from starlette.responses import FileResponse, JSONResponse, PlainTextResponse
+from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, Response
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from ..errors import TrinodesError
-from .protocol import pack, state_from
+from .protocol import state_from
 from .session import EditState
 
 __all__ = ["MAX_BODY", "MAX_MESSAGE", "STATIC", "create_app"]
@@ -52,8 +56,9 @@ STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 class Client:
     """One page: the latest edit it asked for, rendered by one worker task (latest wins)."""
 
-    def __init__(self, ws, session, stats):
-        self.ws, self.session, self.stats = ws, session, stats
+    def __init__(self, ws, session, stats, images):
+        self.ws, self.session, self.stats, self.images = ws, session, stats, images
+        self.id = secrets.token_hex(8)
         self.pending = None            # (seq, state, final, received_at) not yet rendered
         self.wake = asyncio.Event()
         self.sent_lock = asyncio.Lock()
@@ -87,20 +92,46 @@ class Client:
         await asyncio.to_thread(session.set_state, state)
         target = session.state_dict(state)["structure"]
         code = await asyncio.to_thread(session.preview_lut, state)
-        header = {"type": "lut", "seq": seq, "final": final, "structure": target,
-                  "vertex_colors": session.display_colors(target["vertices"]).tolist(),
-                  "shader": code.header()}
-        data = pack(header, [code.payload])
-        await self.send(data)
+        name = f"lut-{self.id}-{seq}"
+        self.images.put(name, code.payload)
+        await self.send({"type": "lut", "seq": seq, "final": final, "structure": target,
+                         "vertex_colors": session.display_colors(target["vertices"]).tolist(),
+                         "shader": code.header(), "url": f"/api/image/{name}"})
         self.stats["lut"].append(time.perf_counter() - received)
         if not final or self.pending is not None:
             return                     # a newer edit is waiting: it is rendered instead
         start = time.perf_counter()
         rgb = await asyncio.to_thread(session.exact_render, state)
+        self.stats["exact_render"].append(time.perf_counter() - start)
         h, w = rgb.shape[:2]
-        await self.send(pack({"type": "exact", "seq": seq, "width": w, "height": h},
-                             [rgb.astype("<f2").tobytes()]))
+        name = f"exact-{self.id}-{seq}"
+        self.images.put(name, await asyncio.to_thread(_half_bytes, rgb))
+        await self.send({"type": "exact", "seq": seq, "width": w, "height": h,
+                         "url": f"/api/image/{name}"})
         self.stats["exact"].append(time.perf_counter() - start)
+
+
+def _half_bytes(rgb) -> bytes:
+    """An image as the page takes it: half float RGB, rows top first."""
+    return rgb.astype("<f2").tobytes()
+
+
+class Images:
+    """The latest payloads (images, LUT textures, the cloud), by name, for ``GET /api/image/NAME``:
+    the websocket only announces them (through uvicorn's websockets a message of 6 MB measured
+    600 ms into Chromium, the same bytes over HTTP 9 ms)."""
+
+    def __init__(self, keep: int = 32):
+        self.keep, self.items = keep, OrderedDict()
+
+    def put(self, name, data) -> None:
+        self.items[name] = data
+        self.items.move_to_end(name)
+        while len(self.items) > self.keep:
+            self.items.popitem(last=False)
+
+    def get(self, name):
+        return self.items.get(name)
 
 
 def _allowed_origins(host, port) -> set:
@@ -115,7 +146,8 @@ def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
     """
     port_ref = port_ref if port_ref is not None else [0]
     folder = os.path.realpath(os.path.dirname(session.output))
-    stats = {"lut": [], "exact": []}
+    stats = {"lut": [], "exact": [], "exact_render": []}
+    images = Images()
 
     def origin_ok(headers) -> bool:
         return headers.get("origin") in _allowed_origins(host, port_ref[0])
@@ -175,6 +207,13 @@ def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
             return JSONResponse({"error": str(exc)}, status_code=400)
         return JSONResponse({"saved": path, "url": f"/files/{os.path.basename(path)}"})
 
+    async def api_image(request):
+        data = images.get(request.path_params["name"])
+        if data is None:
+            return PlainTextResponse("not found", status_code=404)
+        return Response(data, media_type="application/octet-stream",
+                        headers={"Cache-Control": "no-store"})
+
     async def api_stats(request):
         return JSONResponse(stats)
 
@@ -183,7 +222,7 @@ def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
             await ws.close(code=1008)            # before accept: the handshake gets 403
             return
         await ws.accept()
-        client = Client(ws, session, stats)
+        client = Client(ws, session, stats, images)
         task = asyncio.create_task(client.worker())
         try:
             await _hello(client)
@@ -207,6 +246,7 @@ def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
     routes = [Route("/", index), Route("/index.html", index),
               Route("/files/{path:path}", files),
               Route("/api/state", api_state), Route("/api/stats", api_stats),
+              Route("/api/image/{name}", api_image),
               Route("/api/save", api_save, methods=["POST"]),
               Route("/api/export", api_export, methods=["POST"]),
               WebSocketRoute("/ws", websocket),
@@ -232,10 +272,10 @@ async def _hello(client) -> None:
     session = client.session
     info = await asyncio.to_thread(session.info)
     await client.send({"type": "init", "info": info, "state": session.state_dict()})
-    rgb = session.proxy_rgb()
-    h, w = rgb.shape[:2]
-    await client.send(pack({"type": "source", "width": w, "height": h},
-                           [rgb.astype("<f2").tobytes()]))
+    if client.images.get("source") is None:
+        client.images.put("source", await asyncio.to_thread(_half_bytes, session.proxy_rgb()))
+    h, w = session.proxy_rgb().shape[:2]
+    await client.send({"type": "source", "width": w, "height": h, "url": "/api/image/source"})
     await _send_display(client)
     client.submit(0, EditState.from_message({}, session.state), True, time.perf_counter())
 
@@ -245,10 +285,15 @@ async def _send_display(client) -> None:
     code = await asyncio.to_thread(session.display_shader)
     points, colors = await asyncio.to_thread(session.cloud)
     vertices = session.state_dict()["structure"]["vertices"]
-    await client.send(pack({"type": "display", "display": session.display, "view": session.view,
-                            "shader": code.header(), "points": len(points),
-                            "vertex_colors": session.display_colors(vertices).tolist()},
-                           [code.payload, points.astype("<f4").tobytes(), colors.tobytes()]))
+    urls = {}
+    for part, data in (("shader", code.payload), ("points", points.astype("<f4").tobytes()),
+                       ("colors", colors.tobytes())):
+        name = f"display-{client.id}-{part}-{secrets.token_hex(4)}"
+        client.images.put(name, data)
+        urls[part] = f"/api/image/{name}"
+    await client.send({"type": "display", "display": session.display, "view": session.view,
+                       "shader": code.header(), "points": len(points), "urls": urls,
+                       "vertex_colors": session.display_colors(vertices).tolist()})
 
 
 async def _handle(client, message, received) -> None:

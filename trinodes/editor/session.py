@@ -33,6 +33,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import shutil
@@ -403,8 +404,9 @@ class EditSession:
                              for port, ref in live.nodes[n].inputs.items() if port != "image"})
             executor = Executor(live, self.color, cache=live._cache)
             values = executor.run(needed).outputs
-            transform, space, _ = bake_chain(executor, self.chain, self.proxy.colorspace,
-                                             self.lut_size, "auto", values)
+            with _kernel_threads(1):
+                transform, space, _ = bake_chain(executor, self.chain, self.proxy.colorspace,
+                                                 self.lut_size, "auto", values)
         return transform, space
 
     def preview_lut(self, state: EditState) -> dict:
@@ -465,6 +467,20 @@ class EditSession:
         result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
                               ocio=self.ocio, context_vars=self.context_vars)
         return result.path
+
+
+@contextlib.contextmanager
+def _kernel_threads(n):
+    """The method's numba kernels on at most ``n`` threads in this thread, for a while: on the
+    36 000 points of a 33^3 lattice one thread measured 3x faster than two on a busy machine."""
+    import numba  # the kernels' runtime (imported by them already)
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(n, before)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def _choices(op, param):

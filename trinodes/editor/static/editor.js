@@ -8,16 +8,8 @@ const $ = (id) => document.getElementById(id);
 const status = (text) => { $("status").textContent = text; };
 
 // ---------------------------------------------------------------------------------------------
-// messages
-function unpack(buffer) {
-  const n = new DataView(buffer).getUint32(0, true);
-  const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, n)));
-  const base = 4 + n;
-  const parts = header.parts.map((p) => ({ buffer, offset: base + p.offset, length: p.length }));
-  return [header, parts];
-}
+// payloads fetched by HTTP
 const f32 = (p) => new Float32Array(p.buffer, p.offset, p.length / 4);
-const u16 = (p) => new Uint16Array(p.buffer, p.offset, p.length / 2);
 const u8 = (p) => new Uint8Array(p.buffer, p.offset, p.length);
 
 // ---------------------------------------------------------------------------------------------
@@ -48,8 +40,7 @@ void main() {
 class ImageView {
   constructor(canvas) {
     this.canvas = canvas;
-    const gl = canvas.getContext("webgl2", { antialias: false, preserveDrawingBuffer: true,
-                                             premultipliedAlpha: false });
+    const gl = canvas.getContext("webgl2", { antialias: false, premultipliedAlpha: false });
     if (!gl) throw new Error("WebGL2 is not available");
     this.gl = gl;
     gl.getExtension("EXT_color_buffer_float");
@@ -82,8 +73,21 @@ class ImageView {
 
   setSource(data, width, height) {
     this.width = width; this.height = height;
-    this.canvas.width = width; this.canvas.height = height;
     this.source = this.imageTexture(data, width, height, this.source);
+    this.fit();
+  }
+
+  // the drawing buffer: the proxy at the size it is shown (never above the proxy's own)
+  fit(zoom = this.zoom || 1) {
+    this.zoom = zoom;
+    if (!this.width) return;
+    const box = this.canvas.parentElement.getBoundingClientRect();
+    const dpr = window.devicePixelRatio || 1;
+    const scale = Math.min(1, zoom * dpr * Math.min(box.width / this.width, box.height / this.height));
+    const w = Math.max(1, Math.round(this.width * scale)), h = Math.max(1, Math.round(this.height * scale));
+    if (this.canvas.width !== w || this.canvas.height !== h) {
+      this.canvas.width = w; this.canvas.height = h;
+    }
   }
 
   setExact(data, width, height) { this.exact = this.imageTexture(data, width, height, this.exact); }
@@ -163,7 +167,8 @@ class ImageView {
     const gl = this.gl;
     if (!this.program) this.build();
     gl.bindFramebuffer(gl.FRAMEBUFFER, framebuffer);
-    gl.viewport(0, 0, this.width, this.height);
+    if (framebuffer) gl.viewport(0, 0, this.width, this.height);
+    else gl.viewport(0, 0, this.canvas.width, this.canvas.height);
     gl.useProgram(this.program);
     gl.activeTexture(gl.TEXTURE0); gl.bindTexture(gl.TEXTURE_2D, this.source);
     gl.activeTexture(gl.TEXTURE1); gl.bindTexture(gl.TEXTURE_2D, this.exact || this.source);
@@ -210,7 +215,7 @@ class ImageView {
 class CloudView {
   constructor(canvas) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
@@ -272,31 +277,55 @@ class CloudView {
   }
 
   setTriangles(vertices, colors) {
-    for (const o of [...this.handles, ...this.triangles]) {
-      this.scene.remove(o); o.geometry.dispose();
-    }
-    this.handles = []; this.triangles = [];
-    const d = this.black.distanceTo(this.white);
+    if (this.handles.length !== vertices.length) this.makeTriangles(vertices.length);
     vertices.forEach((vtx, i) => {
-      const color = new THREE.Color(colors[i][0] / 255, colors[i][1] / 255, colors[i][2] / 255);
-      const p = new THREE.Vector3(vtx[0], vtx[1], vtx[2]);
-      const tri = new THREE.BufferGeometry().setFromPoints([this.black, this.white, p]);
-      const face = new THREE.Mesh(tri, new THREE.MeshBasicMaterial({
-        color, transparent: true, opacity: 0.22, side: THREE.DoubleSide, depthWrite: false }));
-      const edges = new THREE.LineLoop(tri.clone(), new THREE.LineBasicMaterial({ color }));
-      const handle = new THREE.Mesh(new THREE.SphereGeometry(0.025 * d, 16, 12),
-                                    new THREE.MeshBasicMaterial({ color, depthTest: false }));
-      handle.renderOrder = 10;                 // drawn over the cloud: always grabbable
-      handle.position.copy(p);
-      handle.userData.triangle = i;
-      this.triangles.push(face, edges);
-      this.handles.push(handle);
-      this.scene.add(face, edges, handle);
+      const c = colors[i] || [255, 255, 255];
+      const color = new THREE.Color(c[0] / 255, c[1] / 255, c[2] / 255);
+      const [face, edges] = this.triangles[i];
+      for (const mesh of [face, edges]) {
+        const pos = mesh.geometry.attributes.position;
+        pos.setXYZ(0, this.black.x, this.black.y, this.black.z);
+        pos.setXYZ(1, this.white.x, this.white.y, this.white.z);
+        pos.setXYZ(2, vtx[0], vtx[1], vtx[2]);
+        pos.needsUpdate = true;
+        mesh.geometry.computeBoundingSphere();
+        mesh.material.color.copy(color);
+      }
+      this.handles[i].position.set(vtx[0], vtx[1], vtx[2]);
+      this.handles[i].material.color.copy(color);
     });
     this.render();
   }
 
-  render() { this.renderer.render(this.scene, this.camera); }
+  makeTriangles(k) {
+    for (const o of [...this.handles, ...this.triangles.flat()]) {
+      this.scene.remove(o); o.geometry.dispose();
+    }
+    this.handles = []; this.triangles = [];
+    const d = this.black.distanceTo(this.white);
+    for (let i = 0; i < k; i++) {
+      const tri = new THREE.BufferGeometry();
+      tri.setAttribute("position", new THREE.BufferAttribute(new Float32Array(9), 3));
+      const face = new THREE.Mesh(tri, new THREE.MeshBasicMaterial({
+        transparent: true, opacity: 0.22, side: THREE.DoubleSide, depthWrite: false }));
+      const edgeGeometry = new THREE.BufferGeometry();
+      edgeGeometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(9), 3));
+      const edges = new THREE.LineLoop(edgeGeometry, new THREE.LineBasicMaterial());
+      const handle = new THREE.Mesh(new THREE.SphereGeometry(0.025 * d, 16, 12),
+                                    new THREE.MeshBasicMaterial({ depthTest: false }));
+      handle.renderOrder = 10;                 // drawn over the cloud: always grabbable
+      handle.userData.triangle = i;
+      this.triangles.push([face, edges]);
+      this.handles.push(handle);
+      this.scene.add(face, edges, handle);
+    }
+  }
+
+  render() {
+    if (this.queued) return;
+    this.queued = true;
+    requestAnimationFrame(() => { this.queued = false; this.renderer.render(this.scene, this.camera); });
+  }
 
   screen(p) {
     const rect = this.canvas.getBoundingClientRect();
@@ -361,7 +390,7 @@ const editor = {
   ws: null, info: null, base: null, values: null, prefix: [], filter: null, gamut: null,
   edits: [], structure: null, display: null, view: null, seq: 0, sentSeq: 0, exactSeq: -1,
   latestFinal: true, undo: [], redo: [], waiters: [], before: false, firstImage: null,
-  error: null,
+  error: null, counts: { sent: 0, lut: 0, exact: 0 },
 };
 const image = new ImageView($("preview"));
 const cloud = new CloudView($("cloud"));
@@ -415,6 +444,7 @@ function send(final) {
   editor.seq += 1;
   editor.sentSeq = editor.seq;
   editor.latestFinal = final;
+  editor.counts.sent += 1;
   editor.ws.send(JSON.stringify({ type: "edit", seq: editor.seq, edits: editor.edits,
                                   filter: editor.filter, gamut: editor.gamut, final }));
 }
@@ -445,13 +475,18 @@ function settle() {
   }
 }
 
+let drawQueued = false;
 function drawImage() {
-  image.split = editor.before ? 1 : Number($("wipe").value);
-  image.draw();
-  if (editor.firstImage === null && image.ready()) {
-    editor.firstImage = performance.now();
-  }
+  if (drawQueued) return;
+  drawQueued = true;
+  requestAnimationFrame(() => {
+    drawQueued = false;
+    image.split = editor.before ? 1 : Number($("wipe").value);
+    image.draw();
+    if (editor.firstImage === null && image.ready()) editor.firstImage = performance.now();
+  });
 }
+new ResizeObserver(() => { image.fit(); drawImage(); }).observe($("image-pane"));
 
 // -- messages from the server -----------------------------------------------------------------
 function onInit(msg) {
@@ -472,35 +507,60 @@ function onInit(msg) {
   drawHandles();
 }
 
-function onBinary(buffer) {
-  const [h, parts] = unpack(buffer);
-  if (h.type === "source") {
-    image.setSource(u16(parts[0]), h.width, h.height);
-  } else if (h.type === "display") {
-    editor.display = h.display; editor.view = h.view;
-    image.setShader("display", h.shader, parts[0]);
-    cloud.setCloud(f32(parts[1]), u8(parts[2]));
-    editor.handleColors = h.vertex_colors;
-    drawHandles(); fillRows();
-    drawImage();
-  } else if (h.type === "lut") {
-    if (h.seq < editor.lutSeq) return;
-    editor.lutSeq = h.seq;
-    if (h.seq === editor.sentSeq) editor.structure = h.structure;
-    editor.handleColors = h.vertex_colors;
-    image.setShader("lut", h.shader, parts[0]);
-    if (editor.exactSeq < h.seq) image.after = 0;
-    drawImage();
-  } else if (h.type === "exact") {
-    if (h.seq !== editor.sentSeq) return;     // a newer edit was sent since: its render follows
-    image.setExact(u16(parts[0]), h.width, h.height);
-    image.after = 1;
-    editor.exactSeq = h.seq;
-    editor.error = null;
-    drawImage();
-    status("exact");
-    settle();
-  }
+async function fetchBytes(url) {
+  const response = await fetch(url);
+  if (!response.ok) return null;              // replaced by a newer one already
+  const buffer = await response.arrayBuffer();
+  return { buffer, offset: 0, length: buffer.byteLength };
+}
+
+async function onDisplay(msg) {
+  const [shader, points, colors] = await Promise.all(
+    [msg.urls.shader, msg.urls.points, msg.urls.colors].map(fetchBytes));
+  if (!shader || !points || !colors) return;
+  editor.display = msg.display; editor.view = msg.view;
+  image.setShader("display", msg.shader, shader);
+  cloud.setCloud(f32(points), u8(colors));
+  editor.handleColors = msg.vertex_colors;
+  drawHandles(); fillRows();
+  drawImage();
+}
+
+async function onLut(msg) {
+  const payload = await fetchBytes(msg.url);
+  if (!payload || msg.seq < editor.lutSeq) return;
+  editor.lutSeq = msg.seq;
+  editor.counts.lut += 1;
+  if (msg.seq === editor.sentSeq) editor.structure = msg.structure;
+  editor.handleColors = msg.vertex_colors;
+  image.setShader("lut", msg.shader, payload);
+  if (editor.exactSeq < msg.seq) image.after = 0;
+  drawImage();
+}
+
+async function fetchImage(msg) {
+  const response = await fetch(msg.url);
+  if (!response.ok) return null;
+  return new Uint16Array(await response.arrayBuffer());
+}
+
+async function onSource(msg) {
+  image.setSource(await fetchImage(msg), msg.width, msg.height);
+  drawImage();
+}
+
+async function onExact(msg) {
+  if (msg.seq !== editor.sentSeq) return;     // a newer edit was sent since: its render follows
+  const data = await fetchImage(msg);
+  if (!data || msg.seq !== editor.sentSeq) return;
+  image.setExact(data, msg.width, msg.height);
+  image.after = 1;
+  editor.counts.exact += 1;
+  editor.exactSeq = msg.seq;
+  editor.error = null;
+  drawImage();
+  status("exact");
+  settle();
 }
 editor.lutSeq = -1;
 
@@ -707,6 +767,7 @@ $("image-pane").addEventListener("wheel", (e) => {
   e.preventDefault();
   zoom = Math.min(16, Math.max(0.25, zoom * Math.exp(-e.deltaY * 0.001)));
   $("image-box").style.transform = `scale(${zoom})`;
+  image.fit(zoom); drawImage();
 }, { passive: false });
 
 async function post(url) {
@@ -723,12 +784,14 @@ $("export").onclick = () => post("/api/export");
 // -- connection -----------------------------------------------------------------------------------
 function connect() {
   const ws = new WebSocket(`ws://${location.host}/ws`);
-  ws.binaryType = "arraybuffer";
   editor.ws = ws;
   ws.onmessage = (event) => {
-    if (typeof event.data !== "string") { onBinary(event.data); return; }
     const msg = JSON.parse(event.data);
     if (msg.type === "init") onInit(msg);
+    else if (msg.type === "source") onSource(msg);
+    else if (msg.type === "exact") onExact(msg);
+    else if (msg.type === "lut") onLut(msg);
+    else if (msg.type === "display") onDisplay(msg);
     else if (msg.type === "error") {
       editor.error = msg;
       status(`error: ${msg.message}`);
@@ -764,6 +827,7 @@ window.trinodes = {
     const data = image.pixels(after);
     return { width: image.width, height: image.height, data: Array.from(data) };
   },
-  firstImage() { return editor.firstImage; },
+  firstImage() { return editor.firstImage; },   // ms after navigation start
+  stats() { return structuredClone(editor.counts); },  // edits sent, LUTs and exact renders shown
   lookDownAxis() { cloud.downAxis(); },
 };
