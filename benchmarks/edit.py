@@ -137,9 +137,10 @@ def browser_timings(url, session, loads):
                                    timeout=60_000)
             first.append(page.evaluate("window.trinodes.firstImage()") / 1000.0)
             page.evaluate("window.trinodes.idle()")
+            timeline = page.evaluate("window.trinodes.stats()")["timeline"]
             if len(first) < loads:
                 page.close()
-        out["first"] = first
+        out["first"], out["timeline"] = first, timeline
         # the drag: 200 moves over 2 s
         h = page.evaluate("window.trinodes.handles()")[0]
         before = page.evaluate("window.trinodes.stats()")
@@ -160,16 +161,50 @@ def browser_timings(url, session, loads):
         after = page.evaluate("window.trinodes.stats()")
         state = page.evaluate("window.trinodes.state()")
         shown = page.evaluate("window.trinodes.previewPixels()")
+        # the same drag as pointer events dispatched in the page, exactly 10 ms apart
+        h = page.evaluate("window.trinodes.handles()")[1]
+        out["synthetic"] = page.evaluate(SYNTHETIC_DRAG, {"x": h["x"], "y": h["y"]})
+        synthetic_state = page.evaluate("window.trinodes.state()")
+        synthetic_shown = page.evaluate("window.trinodes.previewPixels()")
         browser.close()
     from trinodes.editor.session import EditState
 
-    final = EditState(state["edits"], state["filter"], state["gamut"])
-    expected = display_8bit(session, session.exact_render(final))
-    got = np.array(shown["data"], np.uint8).reshape(shown["height"], shown["width"], 4)[..., :3]
+    def final_diff(state, shown):
+        final = EditState(state["edits"], state["filter"], state["gamut"])
+        expected = display_8bit(session, session.exact_render(final))
+        got = np.array(shown["data"], np.uint8).reshape(shown["height"], shown["width"], 4)
+        return int(np.abs(got[..., :3].astype(int) - expected).max())
+
     out.update(drag_s=drag_s, settle_s=settle_s, sent=after["sent"] - before["sent"],
                luts=after["lut"] - before["lut"], exact=after["exact"] - before["exact"],
-               final_diff=int(np.abs(got.astype(int) - expected).max()))
+               final_diff=final_diff(state, shown))
+    out["synthetic"]["final_diff"] = final_diff(synthetic_state, synthetic_shown)
     return out
+
+
+SYNTHETIC_DRAG = """async ({x, y}) => {
+  const canvas = document.getElementById("cloud");
+  const at = (i) => [x + 60 * Math.sin(2 * Math.PI * i / 200),
+                     y - 40 * (1 - Math.cos(2 * Math.PI * i / 200)) + 0.2 * i];
+  const fire = (type, [cx, cy]) => canvas.dispatchEvent(new PointerEvent(type, {
+    clientX: cx, clientY: cy, pointerId: 7, button: 0, buttons: type === "pointerup" ? 0 : 1,
+    isPrimary: true, bubbles: true, cancelable: true }));
+  const before = window.trinodes.stats();
+  fire("pointerdown", at(0));
+  const t0 = performance.now();
+  for (let i = 1; i <= 200; i++) {
+    await new Promise((r) => setTimeout(r, Math.max(0, t0 + 10 * i - performance.now())));
+    fire("pointermove", at(i));
+  }
+  const drag = performance.now() - t0;
+  fire("pointerup", at(200));
+  const released = performance.now();
+  await window.trinodes.idle();
+  const settle = performance.now() - released;
+  const after = window.trinodes.stats();
+  return { drag_s: drag / 1000, settle_s: settle / 1000, sent: after.sent - before.sent,
+           luts: after.lut - before.lut, exact: after.exact - before.exact };
+}"""
 
 
 def display_8bit(session, rgb):
@@ -230,13 +265,23 @@ def main(argv=None) -> int:
         else:
             row(f"3. page load to first image, median of {len(b['first'])}",
                 statistics.median(b["first"]), 2.0, "s", 1.0)
-            print(f"   loads: {', '.join(f'{x:.2f}' for x in b['first'])} s")
+            print(f"   loads: {', '.join(f'{x:.2f}' for x in b['first'])} s; the last: "
+                  + ", ".join(f"{k} {v / 1000:.2f}" for k, v in
+                              sorted(b["timeline"].items(), key=lambda kv: kv[1])))
             row("4. 200-move drag over 2 s: release -> exact final render shown",
                 b["settle_s"], 0.250)
-            print(f"   drag took {b['drag_s']:.2f} s; {b['sent']} edits sent (one a frame at "
-                  f"most), {b['luts']} LUTs shown, {b['exact']} exact render(s); final image "
-                  f"vs exact render of the final state: max {b['final_diff']}/255 "
+            print(f"   real mouse (Playwright waits for each move's frame): the 200 moves took "
+                  f"{b['drag_s']:.2f} s; {b['sent']} edits sent (one a frame at most), "
+                  f"{b['luts']} LUTs shown, {b['exact']} exact render(s); final image vs exact "
+                  f"render of the final state: max {b['final_diff']}/255 "
                   f"({'PASS' if b['final_diff'] <= 1 else 'FAIL'})")
+            syn = b["synthetic"]
+            row("   the same as pointer events 10 ms apart: release -> exact shown",
+                syn["settle_s"], 0.250)
+            print(f"   the 200 moves took {syn['drag_s']:.2f} s; {syn['sent']} edits sent, "
+                  f"{syn['luts']} LUTs shown, {syn['exact']} exact render(s); final image vs "
+                  f"exact render of the final state: max {syn['final_diff']}/255 "
+                  f"({'PASS' if syn['final_diff'] <= 1 else 'FAIL'})")
         server.should_exit = True
         thread.join(10)
         session.close()

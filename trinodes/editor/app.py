@@ -29,14 +29,6 @@ import secrets
 import time
 from collections import OrderedDict
 
-from starlette.applications import Starlette
-from starlette.middleware import Middleware
-from starlette.middleware.trustedhost import TrustedHostMiddleware
-from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, Response
-from starlette.routing import Mount, Route, WebSocketRoute
-from starlette.staticfiles import StaticFiles
-from starlette.websockets import WebSocket, WebSocketDisconnect
-
 from ..errors import TrinodesError
 from .protocol import state_from
 from .session import EditState
@@ -123,6 +115,7 @@ class Images:
 
     def __init__(self, keep: int = 32):
         self.keep, self.items = keep, OrderedDict()
+        self.source = None             # the proxy, kept for every page
 
     def put(self, name, data) -> None:
         self.items[name] = data
@@ -131,19 +124,29 @@ class Images:
             self.items.popitem(last=False)
 
     def get(self, name):
-        return self.items.get(name)
+        return self.source if name == "source" else self.items.get(name)
 
 
 def _allowed_origins(host, port) -> set:
     return {f"http://{h}:{port}" for h in (host, "127.0.0.1", "localhost")}
 
 
-def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
-    """The ASGI app serving ``session`` (an :class:`~trinodes.editor.session.EditSession`).
+def create_app(session, host: str = "127.0.0.1", port_ref=None):
+    """The ASGI app (Starlette) serving ``session`` (an
+    :class:`~trinodes.editor.session.EditSession`).
 
     ``port_ref``: a one-item list holding the port it listens on (known once bound), for the
     ``Origin`` check.
     """
+    # the optional `edit` extra: imported here, so that the package imports without it
+    from starlette.applications import Starlette
+    from starlette.middleware import Middleware
+    from starlette.middleware.trustedhost import TrustedHostMiddleware
+    from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, Response
+    from starlette.routing import Mount, Route, WebSocketRoute
+    from starlette.staticfiles import StaticFiles
+    from starlette.websockets import WebSocketDisconnect
+
     port_ref = port_ref if port_ref is not None else [0]
     folder = os.path.realpath(os.path.dirname(session.output))
     stats = {"lut": [], "exact": [], "exact_render": []}
@@ -217,7 +220,7 @@ def create_app(session, host: str = "127.0.0.1", port_ref=None) -> Starlette:
     async def api_stats(request):
         return JSONResponse(stats)
 
-    async def websocket(ws: WebSocket):
+    async def websocket(ws):
         if not origin_ok(ws.headers):
             await ws.close(code=1008)            # before accept: the handshake gets 403
             return
@@ -272,12 +275,13 @@ async def _hello(client) -> None:
     session = client.session
     info = await asyncio.to_thread(session.info)
     await client.send({"type": "init", "info": info, "state": session.state_dict()})
-    if client.images.get("source") is None:
-        client.images.put("source", await asyncio.to_thread(_half_bytes, session.proxy_rgb()))
+    # the first render starts now: its LUT is baked while the page fetches the image
+    client.submit(0, EditState.from_message({}, session.state), True, time.perf_counter())
+    if client.images.source is None:
+        client.images.source = await asyncio.to_thread(_half_bytes, session.proxy_rgb())
     h, w = session.proxy_rgb().shape[:2]
     await client.send({"type": "source", "width": w, "height": h, "url": "/api/image/source"})
     await _send_display(client)
-    client.submit(0, EditState.from_message({}, session.state), True, time.perf_counter())
 
 
 async def _send_display(client) -> None:

@@ -267,6 +267,7 @@ class EditSession:
         self.display, self.view = pick_view(self.color, self.display_referred)
         self.state = self._graph_state()
         self.original = copy.deepcopy(self.state)
+        self._cloud = None
 
     # -- set-up ------------------------------------------------------------------------------------
     def _live_graph(self, proxy_path=None) -> Graph:
@@ -366,19 +367,20 @@ class EditSession:
 
     def cloud(self, display=None, view=None) -> tuple:
         """``(positions float32 (N, 3), colours uint8 (N, 3))``: the proxy's colours binned
-        (mean colour of each occupied bin, the fullest :data:`MAX_CLOUD_POINTS` bins) and each
-        bin's display colour."""
-        rgb = self.proxy_rgb().reshape(-1, 3)
-        rgb = rgb[np.isfinite(rgb).all(axis=1)]
-        q = np.clip((rgb * CLOUD_BINS).astype(np.int64), 0, CLOUD_BINS - 1)
-        index = (q[:, 0] * CLOUD_BINS + q[:, 1]) * CLOUD_BINS + q[:, 2]
-        bins, inverse, counts = np.unique(index, return_inverse=True, return_counts=True)
-        sums = np.zeros((len(bins), 3), np.float64)
-        np.add.at(sums, inverse, rgb)
-        points = (sums / counts[:, None]).astype(np.float32)
-        if len(points) > MAX_CLOUD_POINTS:
-            points = points[np.argsort(-counts, kind="stable")[:MAX_CLOUD_POINTS]]
-        return points, self.display_colors(points, display, view)
+        (mean colour of each occupied bin of a 64^3 histogram, the fullest
+        :data:`MAX_CLOUD_POINTS` bins) and each bin's display colour."""
+        if self._cloud is None:
+            rgb = self.proxy_rgb().reshape(-1, 3)
+            rgb = rgb[np.isfinite(rgb).all(axis=1)]
+            q = np.clip((rgb * CLOUD_BINS).astype(np.int64), 0, CLOUD_BINS - 1)
+            index = (q[:, 0] * CLOUD_BINS + q[:, 1]) * CLOUD_BINS + q[:, 2]
+            counts = np.bincount(index, minlength=CLOUD_BINS ** 3)
+            sums = np.stack([np.bincount(index, rgb[:, c], CLOUD_BINS ** 3) for c in range(3)], 1)
+            full = np.flatnonzero(counts)
+            if len(full) > MAX_CLOUD_POINTS:
+                full = full[np.argsort(-counts[full], kind="stable")[:MAX_CLOUD_POINTS]]
+            self._cloud = (sums[full] / counts[full, None]).astype(np.float32)
+        return self._cloud, self.display_colors(self._cloud, display, view)
 
     def display_colors(self, rgb, display=None, view=None) -> np.ndarray:
         proc = self.color.display_processor(self.color.working_space, display or self.display,

@@ -78,11 +78,12 @@ class ImageView {
   }
 
   // the drawing buffer: the proxy at the size it is shown (never above the proxy's own)
-  fit(zoom = this.zoom || 1) {
+  // (half that while a vertex is dragged: the preview keeps up on a software GL too)
+  fit(zoom = this.zoom || 1, dragging = false) {
     this.zoom = zoom;
     if (!this.width) return;
     const box = this.canvas.parentElement.getBoundingClientRect();
-    const dpr = window.devicePixelRatio || 1;
+    const dpr = (window.devicePixelRatio || 1) * (dragging ? 0.5 : 1);
     const scale = Math.min(1, zoom * dpr * Math.min(box.width / this.width, box.height / this.height));
     const w = Math.max(1, Math.round(this.width * scale)), h = Math.max(1, Math.round(this.height * scale));
     if (this.canvas.width !== w || this.canvas.height !== h) {
@@ -215,7 +216,8 @@ class ImageView {
 class CloudView {
   constructor(canvas) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
+    // no MSAA: with a software GL (SwiftShader) it doubled the cloud's frame time
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
@@ -390,7 +392,7 @@ const editor = {
   ws: null, info: null, base: null, values: null, prefix: [], filter: null, gamut: null,
   edits: [], structure: null, display: null, view: null, seq: 0, sentSeq: 0, exactSeq: -1,
   latestFinal: true, undo: [], redo: [], waiters: [], before: false, firstImage: null,
-  error: null, counts: { sent: 0, lut: 0, exact: 0 },
+  error: null, counts: { sent: 0, lut: 0, exact: 0 }, timeline: {},
 };
 const image = new ImageView($("preview"));
 const cloud = new CloudView($("cloud"));
@@ -483,13 +485,20 @@ function drawImage() {
     drawQueued = false;
     image.split = editor.before ? 1 : Number($("wipe").value);
     image.draw();
-    if (editor.firstImage === null && image.ready()) editor.firstImage = performance.now();
+    if (editor.firstImage === null && image.ready()) {
+      editor.firstImage = performance.now();
+      mark("first image");
+    }
   });
 }
 new ResizeObserver(() => { image.fit(); drawImage(); }).observe($("image-pane"));
 
 // -- messages from the server -----------------------------------------------------------------
+const mark = (name) => { if (!(name in editor.timeline)) editor.timeline[name] = performance.now(); };
+mark("script");
+
 function onInit(msg) {
+  mark("init");
   const info = msg.info;
   editor.info = info;
   editor.base = info.base;
@@ -519,6 +528,7 @@ async function onDisplay(msg) {
     [msg.urls.shader, msg.urls.points, msg.urls.colors].map(fetchBytes));
   if (!shader || !points || !colors) return;
   editor.display = msg.display; editor.view = msg.view;
+  mark("display");
   image.setShader("display", msg.shader, shader);
   cloud.setCloud(f32(points), u8(colors));
   editor.handleColors = msg.vertex_colors;
@@ -527,7 +537,9 @@ async function onDisplay(msg) {
 }
 
 async function onLut(msg) {
+  mark("lut announced");
   const payload = await fetchBytes(msg.url);
+  mark("lut");
   if (!payload || msg.seq < editor.lutSeq) return;
   editor.lutSeq = msg.seq;
   editor.counts.lut += 1;
@@ -545,7 +557,9 @@ async function fetchImage(msg) {
 }
 
 async function onSource(msg) {
+  mark("source announced");
   image.setSource(await fetchImage(msg), msg.width, msg.height);
+  mark("source");
   drawImage();
 }
 
@@ -703,9 +717,10 @@ $("cloud").addEventListener("pointerdown", (e) => {
   if (t === null) return;
   e.preventDefault(); e.stopPropagation();
   cloud.controls.enabled = false;
-  $("cloud").setPointerCapture(e.pointerId);
+  try { $("cloud").setPointerCapture(e.pointerId); } catch (err) { /* a synthetic pointer */ }
   const v = editor.values[t];
   const h = editor.base.h[t] * v.scale_height;
+  image.fit(undefined, true);
   drag = { t, moved: false, start: structuredClone(v), h, height: e.shiftKey,
            at: e.shiftKey ? cloud.heightAt(e) : cloud.hueAt(e, h) };
   if (drag.at && drag.height === false) drag.theta = drag.at.theta;
@@ -735,6 +750,8 @@ function endDrag(e) {
   const moved = drag.moved;
   drag = null;
   cloud.controls.enabled = true;
+  image.fit(undefined, false);
+  drawImage();
   if (moved) changed(true);
 }
 $("cloud").addEventListener("pointerup", endDrag);
@@ -798,7 +815,7 @@ function connect() {
       settle();
     }
   };
-  ws.onopen = () => status("connected");
+  ws.onopen = () => { mark("websocket open"); status("connected"); };
   ws.onclose = () => status("disconnected (is trinodes edit still running?)");
 }
 connect();
@@ -828,6 +845,7 @@ window.trinodes = {
     return { width: image.width, height: image.height, data: Array.from(data) };
   },
   firstImage() { return editor.firstImage; },   // ms after navigation start
-  stats() { return structuredClone(editor.counts); },  // edits sent, LUTs and exact renders shown
+  // edits sent, LUTs and exact renders shown; when the first of each step happened (ms)
+  stats() { return structuredClone({ ...editor.counts, timeline: editor.timeline }); },
   lookDownAxis() { cloud.downAxis(); },
 };
