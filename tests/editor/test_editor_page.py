@@ -131,6 +131,38 @@ def test_before_after_and_wipe_leave_previewPixels(page):
     page.locator("#wipe").fill("0")
 
 
+def test_typed_and_dragged_numbers_and_the_view(page, served):
+    session = served.session
+    page.get_by_test_id("rotate-1").fill("25")
+    page.get_by_test_id("rotate-1").press("Enter")
+    page.evaluate("window.trinodes.idle()")
+    edits = page.evaluate("window.trinodes.state()")["edits"]
+    assert {"triangle": 1, "rotate_deg": 25} in edits
+    grip = page.get_by_test_id("radius-1").locator("xpath=preceding-sibling::span").bounding_box()
+    page.mouse.move(grip["x"] + 3, grip["y"] + 5)
+    page.mouse.down()
+    page.mouse.move(grip["x"] + 43, grip["y"] + 5, steps=4)
+    page.mouse.up()
+    page.evaluate("window.trinodes.idle()")
+    entry = [e for e in page.evaluate("window.trinodes.state()")["edits"] if e["triangle"] == 1]
+    assert abs(entry[0]["scale_radius"] - 1.2) < 1e-6
+    # another view: the page shows the same exact render through it
+    view = next(v for v in session.color.config.getViews(session.display) if v != session.view)
+    old = session.view
+    try:
+        page.locator("#view").select_option(view)
+        page.wait_for_function("(v) => window.trinodes.state().view === v", arg=view)
+        page.evaluate("window.trinodes.idle()")
+        state = page.evaluate("window.trinodes.state()")
+        from trinodes.editor.session import EditState
+
+        exact = session.exact_render(EditState(state["edits"], state["filter"], state["gamut"]))
+        assert np.abs(pixels(page)[..., :3] - on_display(session, exact)).max() <= 1
+    finally:
+        page.locator("#view").select_option(old)
+        page.wait_for_function("(v) => window.trinodes.state().view === v", arg=old)
+
+
 def test_screenshot(page, tmp_path):
     page.evaluate("window.trinodes.idle()")
     path = str(tmp_path / "editor.png")

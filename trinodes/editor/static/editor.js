@@ -597,9 +597,14 @@ function scrubbable(label, input, step) {
   });
 }
 
+// a number field: typed, or dragged left/right on its grip (or on ``label``)
 function numberInput(onValue, step, scrubStep, label) {
   const input = document.createElement("input");
   input.type = "number"; input.step = String(step);
+  const grip = document.createElement("span");
+  grip.className = "grip"; grip.textContent = "\u2194"; grip.title = "drag to change";
+  input.grip = grip;
+  scrubbable(grip, input, scrubStep);
   input.addEventListener("change", () => {
     if (input.value === "" || !isFinite(Number(input.value))) return;
     pushUndo(); onValue(Number(input.value)); changed(true);
@@ -637,7 +642,7 @@ function buildPanel() {
     }, 0.05, 0.005);
     fac.dataset.testid = `factor-${t}`;
     cells[6].className = "per";
-    [hue, rot, rad, hgt, fac].forEach((inp, i) => cells[2 + i].appendChild(inp));
+    [hue, rot, rad, hgt, fac].forEach((inp, i) => cells[2 + i].append(inp.grip, inp));
     rot.dataset.testid = `rotate-${t}`; rad.dataset.testid = `radius-${t}`;
     body.appendChild(tr);
     return { sw, hue, rot, rad, hgt, fac };
