@@ -6,9 +6,10 @@ Serves ``trinodes edit`` (the standard graph: fit k=3 -> edit -> recolor -> stru
 gamut_reproject) on a test photograph resized to about 1 Mpx (so the proxy is the image), in this
 process, and measures side by side in one run:
 
-1. **edit -> LUT**: server time from an edit message received to the preview LUT's bytes sent
-   (33^3 bake of the section plus OCIO's GLSL ES 3.0 shader and textures), over ``--edits``
-   edits sent one after the other by a websocket client; target <= 50 ms.
+1. **edit -> LUT**: server time from an edit message received to the preview LUT out (33^3
+   bake of the section, OCIO's GLSL ES 3.0 shader sent on the websocket, its textures ready for
+   the page's HTTP fetch), and the client's time from sending the edit to the textures received,
+   over ``--edits`` edits sent one after the other by a websocket client; target <= 50 ms.
 2. **exact after release**: server time from the start of the exact render of the proxy to the
    image ready and announced, after a final (released) edit, and the client's time from sending
    that edit to the exact image received (announced on the websocket, fetched by HTTP); target
@@ -104,8 +105,9 @@ def websocket_timings(url, n_edits):
                 await ws.send(json.dumps({"type": "edit", "seq": seq, "final": False,
                                           "edits": [{"triangle": 0, "rotate_deg": 0.7 * seq,
                                                      "scale_radius": 1.2}]}))
-                while kind(await ws.recv())["type"] != "lut":
+                while (message := kind(await ws.recv()))["type"] != "lut":
                     pass
+                await asyncio.to_thread(fetch, url + message["url"].lstrip("/"))
                 lut_rt.append(time.perf_counter() - sent)
             for seq in range(n_edits + 1, n_edits + 11):
                 sent = time.perf_counter()
@@ -251,10 +253,10 @@ def main(argv=None) -> int:
         lut_server = stats.get("lut", [])[-args.edits:]
         exact_server = stats.get("exact", [])[-10:]
         print(f"\n{'target':<58} {'measured':>11}  {'limit':>11}  ratio")
-        row(f"1. edit -> LUT bytes sent, server, median of {len(lut_server)}",
+        row(f"1. edit -> LUT shader and textures out, server, median of {len(lut_server)}",
             statistics.median(lut_server), 0.050)
-        print(f"   p90 {np.percentile(lut_server, 90) * 1000:.1f} ms; client round trip median "
-              f"{statistics.median(lut_rt) * 1000:.1f} ms")
+        print(f"   p90 {np.percentile(lut_server, 90) * 1000:.1f} ms; client: edit sent -> LUT "
+              f"textures received, median {statistics.median(lut_rt) * 1000:.1f} ms")
         row(f"2. exact proxy render after release, server, median of {len(exact_server)}",
             statistics.median(exact_server), 0.250)
         print(f"   p90 {np.percentile(exact_server, 90) * 1000:.1f} ms; client: release -> exact "

@@ -78,6 +78,9 @@ class Client:
                 await self.render(seq, state, final, received)
             except TrinodesError as exc:
                 await self.send({"type": "error", "seq": seq, "message": str(exc)})
+            except Exception as exc:  # noqa: BLE001 (a bug: the page says so, the editor goes on)
+                await self.send({"type": "error", "seq": seq, "message":
+                                 f"internal error: {type(exc).__name__}: {exc}"})
 
     async def render(self, seq, state, final, received) -> None:
         session = self.session
