@@ -56,6 +56,14 @@ def test_bad_save_is_a_one_line_error(served):
     assert r.status_code == 400 and "triangle" in r.json()["error"]
 
 
+def test_export_writes_the_look_beside_the_graph(served):
+    r = httpx.post(served.url + "api/export", json={"edits": [{"triangle": 0, "rotate_deg": 9}]},
+                   headers={"Origin": served.origin}, timeout=60)
+    assert r.status_code == 200, r.text
+    assert r.json()["saved"].endswith("starry_night.look.clf")
+    assert httpx.get(served.url + r.json()["url"].lstrip("/")).text.lstrip().startswith("<?xml")
+
+
 def _ws_url(served):
     return served.url.replace("http://", "ws://") + "ws"
 
@@ -83,7 +91,7 @@ def test_websocket_edit_gets_lut_then_exact_latest_wins(served):
             seen = []
             while "exact" not in seen:         # init, source, display, lut and exact of seq 0
                 seen.append(_kind(await ws.recv())["type"])
-            assert seen[:3] == ["init", "source", "display"]
+            assert seen[0] == "init" and {"source", "display", "lut"} <= set(seen)
             for seq in range(1, 6):            # a burst of moves, then the release
                 await ws.send(json.dumps({"type": "edit", "seq": seq, "final": seq == 5,
                                           "edits": [{"triangle": 0, "rotate_deg": 4.0 * seq}]}))

@@ -7,6 +7,13 @@ view, its point cloud with the fitted triangles as handles, and re-renders as th
 dragged: a preview LUT applied in WebGL2 while dragging, the exact render of the proxy after the
 pointer is released. Save writes the graph; ``trinodes render`` of it gives the final image.
 
+The page's testable interface: elements with ``data-testid`` ``preview``, ``cloud``, ``save``,
+``undo``, ``redo``, ``before-after``; ``window.trinodes.handles()`` (each vertex handle's
+viewport position), ``state()`` (``structure``, ``edits``, ``filter``, ``gamut``, ``display``,
+``view``), ``idle()`` (a promise: no render pending and the exact render shown),
+``previewPixels()`` (the edited proxy as 8-bit RGBA through the page's display and view;
+``previewPixels("lut")`` through the preview LUT), ``firstImage()`` and ``stats()``.
+
 Needs the ``edit`` extra (Starlette, uvicorn, websockets). This package sits on top of the others:
 nothing in trinodes imports it.
 
