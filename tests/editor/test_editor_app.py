@@ -89,7 +89,7 @@ def test_websocket_edit_gets_lut_then_exact_latest_wins(served):
         async with websockets.connect(_ws_url(served), origin=served.origin,
                                       max_size=None) as ws:
             seen = []
-            while "exact" not in seen:         # init, source, display, lut and exact of seq 0
+            while not {"exact", "display"} <= set(seen):   # init, source, display, lut, exact
                 seen.append(_kind(await ws.recv())["type"])
             assert seen[0] == "init" and {"source", "display", "lut"} <= set(seen)
             for seq in range(1, 6):            # a burst of moves, then the release

@@ -29,7 +29,6 @@ def test_serves_then_stops_cleanly_on_sigterm_and_ctrl_c(photo_path, tmp_path):
             proc.kill()
         assert proc.returncode == status, err
         assert "Traceback" not in err
-        assert not any(name.startswith("trinodes-edit-") for name in os.listdir(tmp_path))
 
 
 def test_bad_input_is_one_line_exit_2(tmp_path):

@@ -55,7 +55,9 @@ def test_session_defaults(session):
 
 def test_proxy_is_resized(photo_path):
     s = EditSession(standard_graph(photo_path, k=2), proxy_size=64)
+    folder = s._tmp                                  # the proxy's EXR, removed by close()
     try:
+        assert os.path.isfile(os.path.join(folder, "proxy.exr"))
         h, w = s.proxy.pixels.shape[:2]
         assert max(h, w) == 64 and s.source.pixels.shape[1] == 320
         assert s.exact_render(s.state).shape == (h, w, 3)
@@ -63,6 +65,7 @@ def test_proxy_is_resized(photo_path):
         assert s.structure == s.graph.evaluate("fit")
     finally:
         s.close()
+    assert not os.path.exists(folder)
 
 
 def test_exact_render_follows_the_edit_and_the_preview_lut_matches_it(session):

@@ -256,17 +256,20 @@ class EditSession:
         self.gamut_node = _first_of(graph, self.chain, "gamut_reproject")
         self.source_ref = graph.nodes[self.chain[0]].inputs["image"]
         self.source_node = parse_ref(graph.nodes[self.edit_node].inputs["structure"])[0]
-        self._tmp = tempfile.mkdtemp(prefix="trinodes-edit-")
+        self._tmp = None
         self.live = self._live_graph()
-        self.source = self._read_source()
-        self.proxy = _resize(self.source, proxy_size)
-        self.live = self._live_graph(self._proxy_path())
-        self.structure = self.live.evaluate(self.source_node, ocio=ocio,
-                                            context_vars=self.context_vars)
+        try:
+            self.source = self._read_source()
+            self.proxy = _resize(self.source, proxy_size)
+            self.live = self._live_graph(self._proxy_path())
+            self.structure = self.live.evaluate(self.source_node, ocio=ocio,
+                                                context_vars=self.context_vars)
+        except BaseException:
+            self.close()
+            raise
         self.display_referred = _is_display_referred(graph, _upstream_read(graph, self.source_ref))
         self.display, self.view = pick_view(self.color, self.display_referred)
         self.state = self._graph_state()
-        self.original = copy.deepcopy(self.state)
         self._cloud = None
 
     # -- set-up ------------------------------------------------------------------------------------
@@ -292,6 +295,7 @@ class EditSession:
             return None
         from ..color.io import write_image
 
+        self._tmp = tempfile.mkdtemp(prefix="trinodes-edit-")
         path = os.path.join(self._tmp, "proxy.exr")
         write_image(self.proxy, path, self.color, colorspace=self.proxy.colorspace,
                     bit_depth="float")
@@ -304,17 +308,12 @@ class EditSession:
                          copy.deepcopy(nodes[self.gamut_node].params) if self.gamut_node else None)
 
     def close(self) -> None:
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        """Remove the session's temporary files (the proxy)."""
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
 
     # -- what the page shows -----------------------------------------------------------------------
-    def overrides(self, state: EditState) -> dict:
-        o = {f"{self.edit_node}.edits": state.edits}
-        for node, params in ((self.filter_node, state.filter), (self.gamut_node, state.gamut)):
-            for key, value in (params or {}).items():
-                if node:
-                    o[f"{node}.{key}"] = value
-        return o
-
     def _apply(self, graph, state) -> Graph:
         """``graph`` with the state's parameters (the filter's and gamut's replaced as a whole)."""
         graph.nodes[self.edit_node].params["edits"] = copy.deepcopy(state.edits)

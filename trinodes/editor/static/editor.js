@@ -471,6 +471,7 @@ function drawHandles() {
 }
 
 function settle() {
+  if (!image.ready()) return;                 // the image, its LUT and display shader first
   if (editor.exactSeq >= editor.sentSeq || (editor.error && editor.error.seq >= editor.sentSeq)) {
     const waiters = editor.waiters; editor.waiters = [];
     waiters.forEach((w) => w());
@@ -534,6 +535,7 @@ async function onDisplay(msg) {
   editor.handleColors = msg.vertex_colors;
   drawHandles(); fillRows();
   drawImage();
+  settle();
 }
 
 async function onLut(msg) {
@@ -548,6 +550,7 @@ async function onLut(msg) {
   image.setShader("lut", msg.shader, payload);
   if (editor.exactSeq < msg.seq) image.after = 0;
   drawImage();
+  settle();
 }
 
 async function fetchImage(msg) {
@@ -561,6 +564,7 @@ async function onSource(msg) {
   image.setSource(await fetchImage(msg), msg.width, msg.height);
   mark("source");
   drawImage();
+  settle();
 }
 
 async function onExact(msg) {
