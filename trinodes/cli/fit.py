@@ -33,6 +33,17 @@ def _rgb(text: str) -> list:
     return values
 
 
+def k_value(text: str):
+    """``-k``: a number of triangles or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number of triangles or auto, got {text!r}") from None
+
+
 def add_fit_args(parser):
     """Arguments of ``trinodes fit`` (the common flags are added by the command line)."""
     parser.add_argument("image", help="image file")
