@@ -2,7 +2,7 @@
 ``trinodes fit``
 ================
 
-``trinodes fit IMAGE -k 3 -o structure.json`` fits a triangular structure to an image's colours
+``trinodes fit IMAGE [-k N|auto] -o structure.json`` fits a triangular structure to an image's colours
 (a graph read -> fit_structure -> write_structure) and prints its vertices, hue angles and pixel
 shares.
 
@@ -33,10 +33,22 @@ def _rgb(text: str) -> list:
     return values
 
 
+def _k(text: str):
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of triangles or auto, got {text!r}")
+
+
 def add_fit_args(parser):
     """Arguments of ``trinodes fit`` (the common flags are added by the command line)."""
     parser.add_argument("image", help="image file")
-    parser.add_argument("-k", type=int, default=3, help="number of triangles (default 3)")
+    parser.add_argument("-k", type=_k, default="auto", help="number of triangles, or auto (the "
+                        "default: one per prominent hue peak)")
+    parser.add_argument("--merge", action="store_true",
+                        help="merge near-coincident triangles instead of warning")
     parser.add_argument("--colorspace", default="auto", help="colour space of the file (default auto)")
     parser.add_argument("--init", type=_rgb, nargs="+", metavar="R,G,B", help="initial vertices")
     parser.add_argument("--black", type=_rgb, default=[0.0, 0.0, 0.0], metavar="R,G,B")
@@ -52,7 +64,8 @@ def fit_graph(args):
 
     g = Graph(color={"working_space": args.working_space})
     g.add("src", "read", path=os.path.abspath(args.image), colorspace=args.colorspace)
-    fit = {"k": args.k, "black": args.black, "white": args.white, "fit_extent": args.fit_extent}
+    fit = {"k": args.k, "black": args.black, "white": args.white, "fit_extent": args.fit_extent,
+           "merge": args.merge}
     if args.init:
         fit["init"] = args.init
     inputs = {"image": "src"}
@@ -78,8 +91,18 @@ def cmd_fit(args) -> int:
     for i, (vertex, theta) in enumerate(zip(s.vertices, np.degrees(s.angles()))):
         name = s.names[i] if s.names else ""
         print(f"  {i} {name:<9} vertex {_fmt(vertex)}  hue {theta:7.2f} deg  share {share[i]:6.1%}")
+    if "auto_k" in info:
+        print(_auto_k_line(info["auto_k"]))
     print(f"wrote {result.written[0]}")
     return EXIT_OK
+
+
+def _auto_k_line(auto: dict) -> str:
+    """Why auto chose its k: the hue peaks and their prominences (relative to the largest)."""
+    peaks = ", ".join(f"{p['hue_deg']:.1f} deg {p['prominence']:.0%}" for p in auto["peaks"][:10])
+    return (f"  k=auto chose {auto['k']}: hue peaks with prominence at least "
+            f"{auto['threshold']:.0%} of the largest (at most {auto['max_k']}); peaks: "
+            f"{peaks or 'none'}")
 
 
 def _fmt(v) -> str:

@@ -95,19 +95,27 @@ class Float(Param):
 
 @dataclass
 class Int(Param):
-    """An integer, optionally within ``[min, max]``."""
+    """An integer, optionally within ``[min, max]``; ``allow`` lists words also accepted
+    (``"auto"``)."""
 
     min: int | None = None
     max: int | None = None
+    allow: tuple = ()
     type_name = "integer"
 
     def check(self, value, where, ctx=None):
+        if isinstance(value, str) and value in self.allow:
+            return []
         if isinstance(value, bool) or not isinstance(value, int):
-            return [Issue(where, f"expected an integer, got {value!r}")]
+            words = "".join(f" or {w!r}" for w in self.allow)
+            return [Issue(where, f"expected an integer{words}, got {value!r}")]
         return _range_issues(value, self.min, self.max, where)
 
     def describe(self):
-        return {**super().describe(), "min": self.min, "max": self.max}
+        d = {**super().describe(), "min": self.min, "max": self.max}
+        if self.allow:
+            d["allow"] = list(self.allow)
+        return d
 
 
 def _range_issues(value, lo, hi, where):

@@ -40,7 +40,7 @@ def _number(d, kind="number"):
         schema["minimum"] = d["min"]
     if d.get("max") is not None:
         schema["maximum"] = d["max"]
-    return {"anyOf": [schema, _FRAME_TEXT]}
+    return {"anyOf": [schema, _FRAME_TEXT] + ([{"enum": d["allow"]}] if d.get("allow") else [])}
 
 
 def _vector(d):

@@ -23,6 +23,7 @@ from ..errors import Issue, StructureError
 from ..files import file_identity
 from ..method.edit import edit_structure
 from ..method.names import vertex_names
+from ..method.separation import MIN_SEPARATION_DEG, coincident_pairs, merge_coincident
 from ..method.structure import Structure
 from ..names import NameTable
 from .kinds import STRUCTURE
@@ -126,7 +127,8 @@ class FitStructure(Node):
                                            doc="Which pixels count (a mask or an image channel)."))
     outputs = (Output("structure", STRUCTURE),)
     params = (
-        Int("k", 3, min=1, max=16, doc="Number of triangles (ignored when init is given)."),
+        Int("k", 3, min=1, max=16, allow=("auto",), doc="Number of triangles (ignored when init "
+            "is given); auto: one per prominent hue peak (meta.fit.auto_k says why)."),
         JSONValue("init", None, validator=_init_issues, doc="Initial RGB vertices (optional)."),
         Vector("black", [0.0, 0.0, 0.0], doc="Black end of the illuminant axis."),
         Vector("white", [1.0, 1.0, 1.0], doc="White end of the illuminant axis."),
@@ -146,6 +148,10 @@ class FitStructure(Node):
               "1: the first frame's structure throughout)."),
         FilePath("structures", None, optional=True, doc="track: per-frame files, a frame pattern "
                  "(structure.####.json); frames: file keeping the held structure (optional)."),
+        Float("min_separation_deg", MIN_SEPARATION_DEG, min=0.0, max=90.0, doc="Vertices closer "
+              "in hue whose colours overlap are one population: a warning, or merged."),
+        Bool("merge", False, doc="Merge near-coincident vertices (fewer triangles) instead of "
+             "warning."),
     )
 
     def check(self, params, where, ctx):
@@ -172,11 +178,21 @@ class FitStructure(Node):
     def _fit(self, colors, weights, p, ctx, min_chroma):
         from ..method.fit import fit_structure  # numba: compiles on import
 
-        return fit_structure(
-            colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
-            weights=weights, min_chroma=min_chroma, tolerance_deg=p.tolerance_deg,
-            max_iterations=p.max_iterations, fit_extent=p.fit_extent,
-            working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+        k = None if p.init is not None or p.k == "auto" else p.k
+        options = dict(black=p.black, white=p.white, tolerance_deg=p.tolerance_deg,
+                       max_iterations=p.max_iterations, fit_extent=p.fit_extent,
+                       working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+        structure = fit_structure(colors, k=k, init=p.init, weights=weights,
+                                  min_chroma=min_chroma, **options)
+        pairs = coincident_pairs(colors, structure, weights, p.min_separation_deg, min_chroma)
+        if not pairs:
+            return structure
+        if p.merge:
+            return merge_coincident(colors, structure, weights, p.min_separation_deg, min_chroma,
+                                    **options)
+        meta = dict(structure.meta)
+        meta["fit"] = {**meta.get("fit", {}), "coincident": pairs}
+        return structure.replace(meta=meta)
 
     def compute(self, inputs, p, ctx):
         if p.mode != "single":
@@ -202,6 +218,12 @@ class FitStructure(Node):
             ctx.warn(f"triangle {i} has no colours assigned; its vertex was kept")
         for pair in structure.meta.get("fit", {}).get("merged", []):
             ctx.warn(f"vertices {pair[0]} and {pair[1]} ended closer than 0.1 degrees")
+        for pair in structure.meta.get("fit", {}).get("coincident", []):
+            i, j = pair["pair"]
+            ctx.warn(f"triangles {i} ({structure.names[i]}) and {j} ({structure.names[j]}) are "
+                     f"{pair['separation_deg']:.1f} degrees apart and their colours overlap: "
+                     f"nearly the same triangle twice; fit fewer (k={structure.k - 1}) or set "
+                     f"merge: true")
         return structure
 
 
