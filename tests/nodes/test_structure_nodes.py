@@ -2,6 +2,7 @@
 colour-space handling, alpha, structure files and bad input."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from trinodes.color.image import Image
 from registered import registered
 from trinodes.engine import Node, Output
 from trinodes.engine.graph import Graph
-from trinodes.errors import NodeError
+from trinodes.errors import NodeError, ValidationError
 from trinodes.method.structure import Structure
 
 DIFFUSE = [[0.7, 0.2, 0.1], [0.15, 0.6, 0.2], [0.1, 0.2, 0.7]]
@@ -234,3 +235,67 @@ def test_aces_rgc_takes_no_gamut_or_hdr():
     issues = [str(i) for i in gamut_graph(method="aces_rgc", hdr=True).validate()]
     assert issues == ["/nodes/g/params/hdr: aces_rgc compresses towards ACEScg (AP1) and takes no "
                       "gamut or hdr"]
+
+
+# -- k auto and near-coincident triangles ----------------------------------------------------
+
+PIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "pigs.jpg")
+
+
+def photo_fit(k, **fit):
+    g = Graph()
+    g.add("src", "read", path=PIGS, colorspace="sRGB Encoded Rec.709 (sRGB)")
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k=k, **fit)
+    return g
+
+
+def test_k_auto_in_a_graph_counts_the_spheres():
+    g = Graph()
+    g.add("src", "test_array", name="spheres")
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k="auto")
+    s = g.evaluate("fit")
+    assert s.k == 3 and s.meta["fit"]["auto_k"]["k"] == 3
+
+
+def test_k_is_a_number_or_auto():
+    g = Graph()
+    g.add("src", "test_array", name="spheres")
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k="many")
+    with pytest.raises(ValidationError, match=r"/nodes/fit/params/k: expected an integer or "
+                                              r"'auto', got 'many'"):
+        g.check()
+
+
+def test_near_coincident_triangles_are_a_warning_naming_them():
+    result = photo_fit(4).render(targets=["fit"])
+    s = result.outputs["fit"]["structure"]
+    pair = s.meta["fit"]["coincident"][0]
+    assert pair["separation_deg"] < 5.0
+    lines = [w for w in result.warnings if "nearly the same triangle twice" in w]
+    assert len(lines) == 1 and lines[0].startswith("/nodes/fit: triangles ")
+    assert "fit fewer (k=3) or set merge: true" in lines[0]
+
+
+def test_merge_returns_fewer_separated_triangles():
+    forced = photo_fit(4).evaluate("fit")
+    merged_graph = photo_fit(4, merge=True)
+    result = merged_graph.render(targets=["fit"])
+    merged = result.outputs["fit"]["structure"]
+    assert merged.k < forced.k
+    theta = merged.angles()
+    gaps = np.degrees(np.abs(np.angle(np.exp(1j * (theta[:, None] - theta[None, :])))))
+    assert gaps[np.triu_indices(merged.k, 1)].min() >= 5.0
+    assert merged.meta["fit"]["coincident_merged"]
+    assert not [w for w in result.warnings if "nearly the same triangle" in w]
+
+
+def test_well_separated_fits_give_no_warning():
+    result = base().render(targets=["fit"])
+    assert "coincident" not in result.outputs["fit"]["structure"].meta["fit"]
+    assert not [w for w in result.warnings if "nearly the same" in w]
+
+
+def test_separation_parameters_change_the_key():
+    graphs = [base(**p) for p in ({}, {"merge": True}, {"min_separation_deg": 10.0})]
+    keys = {g.render(targets=["fit"]).keys["fit"] for g in graphs}
+    assert len(keys) == 3
