@@ -5,7 +5,7 @@ Fitting a structure to an image
 The paper's "Structure Setup" as fixed by METHOD.md, "Fitting": a k-means on triangles that only
 turns each coloured vertex about the illuminant axis.
 
-Public API: :func:`fit_structure`, :data:`EXTENT_RULE`; :func:`color_histogram` and
+Public API: :func:`fit_structure`, :func:`auto_k`, :data:`EXTENT_RULE`; :func:`color_histogram` and
 :data:`DEFAULT_BINS` (from :mod:`trinodes.method.histogram`).
 
 Pipeline
@@ -44,8 +44,13 @@ vertices): a circular hue histogram of the cells (720 bins of 0.5°, each cell w
 its local maxima are ranked by *prominence*, those under 1% of the largest are dropped as noise,
 and the ``k`` most prominent become the vertex angles. If there are fewer than ``k`` peaks, each
 missing angle is put where ``histogram * (angular distance to the angles so far)^2`` is largest.
-With ``k=None`` the number of peaks whose prominence is at least 10% of the largest is used
-(at most 8). The colours nearest in angle to each angle give that vertex's ``r`` and ``h`` by
+With ``k=None`` (``k: "auto"`` in a graph, ``trinodes fit`` by default) the number of peaks
+whose prominence is at least 10% of the largest is used (at most 8); :func:`auto_k` gives the
+peaks and their prominences, recorded as ``meta["fit"]["auto_k"]``. On synthetic scenes of 2 to 6
+shaded spheres with hues at least 30° apart, random saturation and value and 2 % noise it finds
+the number of materials in 49 of 50 seeded scenes (``tests/method/test_separation.py``); a
+forced ``k`` larger than the image's populations splits one of them, which
+:mod:`trinodes.method.separation` detects. The colours nearest in angle to each angle give that vertex's ``r`` and ``h`` by
 :data:`EXTENT_RULE` (pushed out along the ray from black to at least ``0.05 L``). Vertices are
 ordered by angle from red (0°) upwards. If two vertices end closer than 0.1°, the one with the
 smaller share is re-seeded as above and the fit continues (at most ``k`` times); remaining merges,
@@ -67,7 +72,7 @@ from trinodes.method.histogram import (DEFAULT_BINS, _bin_shape, _flatten, _hist
 from trinodes.method.peaks import find_peaks
 from trinodes.method.structure import MIN_SEPARATION_DEG, Structure
 
-__all__ = ["fit_structure", "color_histogram", "EXTENT_RULE", "DEFAULT_BINS"]
+__all__ = ["fit_structure", "auto_k", "color_histogram", "EXTENT_RULE", "DEFAULT_BINS"]
 
 #: How a vertex's ``r`` and ``h`` are set from the colours ``(r, h, weight)`` of its triangle
 #: (automatic init, and ``fit_extent=True``): ``r`` is the weighted 95th percentile of their
@@ -189,11 +194,24 @@ class _HueHistogram:
         return float(self.centres[best])
 
 
-def _auto_angles(hist, k):
+def auto_k(hist) -> dict:
+    """The automatic number of vertices and why: ``{"k", "threshold", "max_k", "peaks"}``,
+    ``peaks`` being every hue peak (``hue_deg``, ``prominence`` relative to the largest), most
+    prominent first; ``k`` counts those at or above ``threshold`` (at most ``max_k``, at least 1).
+    """
     angles, prom = hist.peaks()
+    k = 1 if len(prom) == 0 else int(np.sum(prom >= _AUTO_K_PROMINENCE * prom[0]))
+    top = prom[0] if len(prom) else 1.0
+    peaks = [{"hue_deg": round(float(np.degrees(_wrap(a))), 2),
+              "prominence": round(float(p / top), 4)} for a, p in zip(angles, prom)]
+    return {"k": min(max(k, 1), _AUTO_K_MAX), "threshold": _AUTO_K_PROMINENCE,
+            "max_k": _AUTO_K_MAX, "peaks": peaks}
+
+
+def _auto_angles(hist, k):
+    angles, _ = hist.peaks()
     if k is None:
-        k = 1 if len(prom) == 0 else int(np.sum(prom >= _AUTO_K_PROMINENCE * prom[0]))
-        k = min(max(k, 1), _AUTO_K_MAX)
+        k = auto_k(hist)["k"]
     chosen = list(angles[:k])
     while len(chosen) < k:
         chosen.append(hist.farthest_mass(chosen))
@@ -480,6 +498,8 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
         working_space = working_space if working_space is not None else init.working_space
     meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, bins,
                             cloud.points.shape[0])
+    if init is None and k is None:
+        meta["fit"]["auto_k"] = auto_k(hist)
     vertices = frame.from_cylindrical(state.theta, state.r, state.h)
     return Structure(frame.black, frame.white, vertices, names=names, meta=meta,
                      working_space=working_space)
