@@ -43,12 +43,16 @@ def test_cmd_plot_writes_the_picture(tmp_path, structure_files, capsys):
 
 
 def test_cmd_plot_with_target(tmp_path, structure_files):
-    out = str(tmp_path / "moved.png")
-    args = plot_args(os.path.join(DATA, "chelsea.png"), "--structure", structure_files[0],
-                     "--target", structure_files[1], "-o", out, "--width", "600",
-                     "--height", "500", "--max-points", "5000")
-    assert cmd_plot(args) == 0
-    assert_picture(out, (600, 500))
+    pictures = {}
+    for name, extra in (("moved", ["--target", structure_files[1]]), ("alone", [])):
+        out = str(tmp_path / f"{name}.png")
+        args = plot_args(os.path.join(DATA, "chelsea.png"), "--structure", structure_files[0],
+                         *extra, "-o", out, "--width", "600", "--height", "500",
+                         "--max-points", "5000")
+        assert cmd_plot(args) == 0
+        pictures[name] = assert_picture(out, (600, 500)).astype(np.int16)
+    # the target is drawn: the picture differs from the plot of the source alone, in many pixels
+    assert (np.abs(pictures["moved"] - pictures["alone"]).max(axis=-1) > 40).mean() > 0.01
 
 
 @pytest.mark.parametrize("argv, error", [

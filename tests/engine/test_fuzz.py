@@ -3,6 +3,7 @@
 import copy
 import json
 
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from trinodes.engine.graph import Graph
@@ -77,8 +78,9 @@ def test_random_text(text):
 
 def test_deeply_nested_json_is_an_error_not_a_crash():
     text = "[" * 100000 + "]" * 100000
-    try:
+    with pytest.raises(ValidationError, match="not valid JSON"):
         Graph.loads(text)
-    except ValidationError:
-        pass
-    json.dumps(VALID)
+    nested = '{"trinodes_graph": 1, "nodes": {}, "meta": ' + "[" * 100000 + "]" * 100000 + "}"
+    with pytest.raises(ValidationError, match="not valid JSON"):
+        Graph.loads(nested)
+    assert Graph.loads(json.dumps(VALID)) == Graph.from_dict(VALID)   # and the parser still works
