@@ -436,6 +436,19 @@ class ColorContext:
         """Whether the space holds data (``isdata``) that colour conversions leave untouched."""
         return bool(self.config.getColorSpace(self.resolve_space(name)).isData())
 
+    def is_display(self, name) -> bool:
+        """Whether the space is display-referred (a display's colour space, what a display/view
+        transform outputs).
+
+        Examples
+        --------
+        >>> ctx = ColorContext.from_sources(env={})
+        >>> ctx.is_display("sRGB - Display"), ctx.is_display("sRGB Encoded Rec.709 (sRGB)")
+        (True, False)
+        """
+        space = self.config.getColorSpace(self.resolve_space(name))
+        return space.getReferenceSpaceType() == ocio.REFERENCE_SPACE_DISPLAY
+
     def same_space(self, a, b) -> bool:
         """Whether two names resolve to the same colour space.
 

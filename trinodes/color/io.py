@@ -763,7 +763,7 @@ def check_output(path, bit_depth=None, compression=None) -> dict:
 
 
 def _default_space(ctx, bit_depth, source) -> str:
-    if ctx.is_data(source):
+    if ctx.is_data(source) or ctx.is_display(source):  # display-referred: already for the file
         return ctx.resolve_space(source)
     if _BIT_DEPTHS[bit_depth] in _FLOAT_TYPES:
         return ctx.working_space

@@ -17,7 +17,8 @@ from ..color.io import StripReader, StripWriter, check_output, probe_image, read
 from ..color.provenance import provenance
 from ..engine import (IMAGE, MASK, REQUIRED, Choice, ColorSpace, FilePath, Input, JSONValue, Node,
                       Output, String, register)
-from ..errors import ImageIOError, Issue
+from ..engine.pixels import premultiply, unpremultiply
+from ..errors import ColorError, ImageIOError, Issue
 from ..files import file_identity
 from ..frames import frame_path
 
@@ -95,7 +96,10 @@ class Write(Node):
     """Write an image file atomically (temporary file beside the target, then rename).
 
     Colour is converted from the image's tag to ``colorspace`` (default: the working space for
-    half and float files, the config's sRGB space for 8/16-bit integer files). Every channel
+    half and float files, the config's sRGB space for 8/16-bit integer files, the tag itself for a
+    display-referred image such as a ``display`` node's), or, with ``display`` and/or ``view``,
+    through that display and view of the config (OCIO's ``DisplayViewTransform``, the view's looks
+    included, as ``oiiotool --ociodisplay``) for review media. Every channel
     keeps the pixel type it was read with (``bit_depth: auto``; EXR per channel); ``bit_depth``
     sets the colour and alpha channels, ``aov_bit_depth`` the other channels of an EXR. Data
     channels (``Z``, ``id*``, ``crypto*`` and ``data_channels``) are never converted or rounded.
@@ -129,6 +133,10 @@ class Write(Node):
         Choice("other_parts", "keep", choices=("keep", "drop"),
                doc="The other parts of the multi-part EXR the image was read from."),
         String("channel_name", "Y", doc="Channel of the file when a mask is written."),
+        String("display", "", doc="Write through this display of the config (its default view "
+               "unless view is given); excludes colorspace."),
+        String("view", "", doc="Write through this view (of display, or of the config's default "
+               "display); excludes colorspace."),
     )
 
     def check(self, params, where, ctx):
@@ -139,6 +147,7 @@ class Write(Node):
             problems["aov_bit_depth"] = aov
         if not params["channel_name"]:
             problems["channel_name"] = "expected a channel name"
+        problems.update(_display_problems(params, ctx))
         return [Issue(f"{where}/params/{field}", message) for field, message in problems.items()]
 
     @staticmethod
@@ -168,26 +177,54 @@ class Write(Node):
 
     def stream_writer(self, inputs, p, ctx, first_strip, width, height):
         x, y = first_strip.data_window[:2]
+        colorspace, source, to_display = p.colorspace, first_strip.colorspace, None
+        if p.display or p.view:
+            colorspace = source = ctx.color.display_space(p.display or None, p.view or None)
+            to_display = ctx.color.display_processor(first_strip.colorspace, p.display or None,
+                                                     p.view or None)
         writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, first_strip.channels,
-                             p.colorspace, _depth(p.bit_depth), p.compression or None,
+                             colorspace, _depth(p.bit_depth), p.compression or None,
                              self._metadata(ctx, first_strip), (x, y, width, height),
-                             first_strip.display_window, first_strip.colorspace,
+                             first_strip.display_window, source,
                              _depth(p.aov_bit_depth), tuple(p.data_channels),
                              first_strip.origin, p.other_parts, ctx.warn)
-        return _Recorded(writer, ctx)
+        return _Recorded(writer, ctx, to_display, source)
+
+
+def _display_problems(params, ctx) -> dict:
+    """``display``/``view`` against ``colorspace`` and the config's displays: ``{field: text}``."""
+    if not (params["display"] or params["view"]):
+        return {}
+    if params["colorspace"]:
+        return {"colorspace": "colorspace and display/view exclude each other: the file is "
+                              "either in a colour space or through a display and view"}
+    if ctx is None or ctx.color is None:
+        return {}
+    try:
+        ctx.color.display_view(params["display"] or None, params["view"] or None)
+    except ColorError as exc:
+        return {"display" if str(exc).startswith("unknown display") else "view": str(exc)}
+    return {}
 
 
 class _Recorded:
-    """A strip writer that records its path in the render's list of written files on success."""
+    """A strip writer that records its path in the render's list of written files on success;
+    with ``to_display`` (a display/view processor), the strips go through it first."""
 
-    def __init__(self, writer, ctx):
+    def __init__(self, writer, ctx, to_display=None, display_space=None):
         self.writer, self.ctx = writer, ctx
+        self.to_display, self.display_space = to_display, display_space
 
     def __enter__(self):
         self.writer.__enter__()
         return self
 
     def write(self, strip):
+        if self.to_display is not None:
+            rgb = self.ctx.color.apply(self.to_display, unpremultiply(strip.rgb, strip.alpha)
+                                       if strip.alpha is not None else strip.rgb)
+            rgb = rgb if strip.alpha is None else premultiply(rgb, strip.alpha)
+            strip = strip.with_rgb(rgb, self.display_space)
         self.writer.write(strip)
 
     def __exit__(self, *exc):
