@@ -78,6 +78,7 @@ import numpy as np
 from numba import njit, prange
 
 from trinodes.errors import Issue, ValidationError
+from trinodes.method.structure import jsonable
 
 __all__ = [
     "FIT_DEFAULTS",
@@ -269,7 +270,7 @@ class Lights:
         d = {"trinodes_lights": LIGHTS_VERSION, "working_space": self.working_space,
              "lights": self.colors.tolist()}
         if self.meta:
-            d["meta"] = _jsonable(self.meta)
+            d["meta"] = jsonable(self.meta)
         return d
 
     @classmethod
@@ -322,20 +323,6 @@ class Lights:
             return cls(colors, space, luminance_weights, meta)
         except ValidationError as exc:
             raise ValidationError(exc.issues, source) from None
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, numbers.Integral):
-        return int(x)
-    if isinstance(x, numbers.Real):
-        return float(x) if math.isfinite(float(x)) else None
-    return x
 
 
 def _as_lights(lights, luminance_weights=REC709_LUMINANCE) -> Lights:

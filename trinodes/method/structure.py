@@ -12,7 +12,8 @@ The JSON form: ``trinodes_structure`` (the integer 1), ``black``, ``white`` (3 n
 ``null`` counts as absent. Unknown keys are errors (they are usually typos). A structure without
 ``working_space`` matches any working space.
 
-Public API: :class:`Structure`, :data:`STRUCTURE_VERSION`, :data:`MIN_SEPARATION_DEG`.
+Public API: :class:`Structure`, :data:`STRUCTURE_VERSION`, :data:`MIN_SEPARATION_DEG`,
+:func:`jsonable` (numpy values as plain JSON, shared by the method's value types).
 
 Errors are :class:`trinodes.errors.StructureError`; the message names the field
 (``"vertices[2]: vertex lies on the illuminant axis"``) and the exception carries the individual
@@ -35,7 +36,7 @@ from trinodes.method.frame import AXIS_EPS, Frame
 
 from ..files import atomic_write_text
 
-__all__ = ["Structure", "STRUCTURE_VERSION", "MIN_SEPARATION_DEG"]
+__all__ = ["Structure", "STRUCTURE_VERSION", "MIN_SEPARATION_DEG", "jsonable"]
 
 #: Value of the ``"trinodes_structure"`` key this version reads and writes.
 STRUCTURE_VERSION = 1
@@ -246,12 +247,12 @@ def _header_issues(d):
     return issues
 
 
-def _jsonable(x):
+def jsonable(x):
     """``x`` with numpy values turned into plain JSON values (non-finite floats become null)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
+        return [jsonable(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
     if isinstance(x, (bool, np.bool_)):
         return bool(x)
     if isinstance(x, numbers.Integral):
@@ -443,7 +444,7 @@ class Structure:
         if self.turns_deg is not None:
             d["turns_deg"] = self.turns_deg.tolist()
         if self.meta:
-            d["meta"] = _jsonable(self.meta)
+            d["meta"] = jsonable(self.meta)
         return d
 
     @classmethod
@@ -534,6 +535,6 @@ class Structure:
                 and np.array_equal(self.vertices, other.vertices)
                 and self.names == other.names and same_turns
                 and self.working_space == other.working_space
-                and _jsonable(self.meta) == _jsonable(other.meta))
+                and jsonable(self.meta) == jsonable(other.meta))
 
     __hash__ = None
