@@ -10,7 +10,9 @@ Conventions
 -----------
 - ``pixels`` is a C-contiguous ``float32`` array of shape ``(H, W, C)``; the first three channels
   are the colour channels (``R``, ``G``, ``B``), an ``A`` channel is alpha, every other channel is
-  an *extra* channel (AOVs, depth) that colour nodes pass through untouched.
+  an *extra* channel (AOVs, depth) that colour nodes pass through untouched. An image of fewer
+  than three channels is a data image (the light weights ``w0, w1`` of ``fit_illuminants``):
+  it has no colour, and colour nodes refuse it.
 - Colour on edges is *premultiplied* (associated) by alpha, as in EXR and Nuke.
 - ``colorspace`` is the resolved name of the OCIO colour space the colour channels are in.
 """
@@ -59,9 +61,11 @@ class Image:
         px = np.asarray(self.pixels)
         if px.ndim == 2:
             px = px[:, :, None]
-        if px.ndim != 3 or px.shape[2] < 3:
-            raise ValueError(f"an image needs an (H, W, C>=3) array, got shape {px.shape}")
+        if px.ndim != 3 or px.shape[2] < 1:
+            raise ValueError(f"an image needs an (H, W, C) array, got shape {px.shape}")
         self.pixels = np.ascontiguousarray(px, dtype=np.float32)
+        if not self.channels and px.shape[2] < 3:
+            self.channels = tuple(f"C{i}" for i in range(px.shape[2]))
         if not self.channels:
             names = ["R", "G", "B", "A"][: px.shape[2]]
             names += [f"C{i}" for i in range(len(names), px.shape[2])]

@@ -58,6 +58,7 @@ Writing
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -175,8 +176,15 @@ class _Layout:
     alpha: int | None
 
 
+#: Channels of a light-mixture weights image (``w0``, ``w1``: ``fit_illuminants``), which is
+#: read with its channels as they are, not as grey replicated into colour.
+_WEIGHT_CHANNEL = re.compile(r"w[0-9]+")
+
+
 def _layout(spec) -> _Layout:
     names = list(spec.channelnames)
+    if len(names) < 3 and all(_WEIGHT_CHANNEL.fullmatch(n) for n in names):
+        return _Layout(tuple(range(len(names))), tuple(names), None)  # light weights, as they are
     alpha = spec.alpha_channel if 0 <= spec.alpha_channel < len(names) else None
     others = [i for i in range(len(names)) if i != alpha]
     if not others:  # a lone alpha channel is a grey image
@@ -637,6 +645,10 @@ class _Encoder:
 
     def __init__(self, ctx, fmt, channels, dst):
         self.ctx, self.dst = ctx, dst
+        if len(channels) < 3:  # a data image without colour (light weights): as it is
+            self.select, self.channels = list(range(len(channels))), tuple(channels)
+            self.alpha, self.mode = None, "data"
+            return
         alpha = channels.index("A") if "A" in channels else None
         keep_alpha = alpha is not None and fmt.alpha is not None
         extras = [i for i in range(3, len(channels)) if i != alpha] if fmt.extra_channels else []
@@ -647,6 +659,8 @@ class _Encoder:
 
     def encode(self, pixels, src) -> np.ndarray:
         px = np.ascontiguousarray(pixels[..., self.select], dtype=np.float32)
+        if self.mode == "data":
+            return px
         if self.mode == "unassociated":
             a = px[..., self.alpha]
             px[..., :3] = self.ctx.convert(_unpremultiply(px[..., :3], a), src, self.dst)

@@ -74,6 +74,9 @@ def color_pixels(node, rgb, alpha, src_space, inputs, p, ctx, state):
 
 
 def _colored(node, image, inputs, p, ctx, state) -> Image:
+    if image.pixels.shape[2] < 3:
+        raise NodeError(ctx.node, f"image: a data image of channels {', '.join(image.channels)} "
+                                  f"has no colour")
     if node.is_identity(state):
         space = node.output_space(p, ctx, node.input_space(p, ctx, image.colorspace))
         return replace(image, colorspace=space)

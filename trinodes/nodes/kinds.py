@@ -3,9 +3,12 @@ Value kinds of the built-in nodes
 =================================
 
 The kinds the engine does not know by itself, registered with it: :data:`STRUCTURE`, a
-:class:`~trinodes.method.structure.Structure`, kept in a disk cache as its JSON dictionary.
+:class:`~trinodes.method.structure.Structure`, kept in a disk cache as its JSON dictionary, and
+:data:`LIGHTS`, a :class:`~trinodes.method.lights.Lights` (the light colours of an illuminant
+mixture), kept as its ``trinodes_lights`` dictionary with the luminance weights it was
+normalised by (so a value read back from the cache is the value stored, bit for bit).
 
-Public API: :data:`STRUCTURE`.
+Public API: :data:`STRUCTURE`, :data:`LIGHTS`.
 
 Examples
 --------
@@ -18,9 +21,21 @@ True
 from __future__ import annotations
 
 from ..engine.kinds import register_kind
+from ..method.lights import Lights
 from ..method.structure import Structure
 
-__all__ = ["STRUCTURE"]
+__all__ = ["STRUCTURE", "LIGHTS"]
 
 STRUCTURE = register_kind("structure", Structure, encode=Structure.to_dict,
                           decode=Structure.from_dict)
+
+
+def _encode_lights(lights: Lights) -> dict:
+    return {"lights": lights.to_dict(), "luminance_weights": lights.luminance_weights.tolist()}
+
+
+def _decode_lights(d: dict) -> Lights:
+    return Lights.from_dict(d["lights"], d["luminance_weights"])
+
+
+LIGHTS = register_kind("lights", Lights, encode=_encode_lights, decode=_decode_lights)
