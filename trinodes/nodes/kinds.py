@@ -24,7 +24,7 @@ from ..engine.kinds import register_kind
 from ..method.lights import Lights
 from ..method.structure import Structure
 
-__all__ = ["STRUCTURE", "LIGHTS"]
+__all__ = ["LIGHTS", "STRUCTURE"]
 
 STRUCTURE = register_kind("structure", Structure, encode=Structure.to_dict,
                           decode=Structure.from_dict)

@@ -31,8 +31,19 @@ import os
 import numpy as np
 
 from ..color.image import Image
-from ..engine import (IMAGE, REQUIRED, Bool, FilePath, Float, Input, Int, JSONValue, Node, Output,
-                      register)
+from ..engine import (
+    IMAGE,
+    REQUIRED,
+    Bool,
+    FilePath,
+    Float,
+    Input,
+    Int,
+    JSONValue,
+    Node,
+    Output,
+    register,
+)
 from ..engine.node import MASK_PARAMS
 from ..engine.pixels import premultiply, unpremultiply
 from ..errors import Issue, NodeError, TrinodesError, ValidationError
@@ -41,8 +52,18 @@ from ..method.lights import Lights, balance, fit_illuminants, relight
 from .kinds import LIGHTS
 from .point import luma_weights
 
-__all__ = ["FitIlluminants", "Balance", "Relight", "ReadLights", "WriteLights",
-           "weight_channels", "lights_issues", "data_space", "load_lights", "save_lights"]
+__all__ = [
+    "Balance",
+    "FitIlluminants",
+    "ReadLights",
+    "Relight",
+    "WriteLights",
+    "data_space",
+    "lights_issues",
+    "load_lights",
+    "save_lights",
+    "weight_channels",
+]
 
 _SMOOTHNESS = inspect.signature(fit_illuminants).parameters["smoothness"].default
 
