@@ -3,7 +3,7 @@ The ``trinodes`` command
 ========================
 
 ``trinodes COMMAND ...``: one module per command (:mod:`.render`, :mod:`.validate`,
-:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`), the options
+:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.lights`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`), the options
 they share in :mod:`.options`, and here the table of commands and :func:`main`, which turns
 errors into one line each on stderr and an exit status (:data:`~.options.EXIT_STATUSES`: 0
 success, 2 bad input, 3 frames skipped, 130 interrupted, 143 terminated, 1 internal error);
@@ -27,6 +27,7 @@ from .bake import add_bake_args, cmd_bake
 from .compare import add_compare_args, cmd_compare
 from .demo import add_demo_args, cmd_demo
 from .fit import add_fit_args, cmd_fit
+from .lights import add_lights_args, cmd_fit_lights
 from .nodes import add_nodes_args, cmd_nodes
 from .options import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_STATUSES,
                       EXIT_TERMINATED, add_common_args)
@@ -42,6 +43,8 @@ COMMANDS = {
     "validate": ("check a graph file without rendering", add_validate_args, cmd_validate),
     "nodes": ("list the available nodes", add_nodes_args, cmd_nodes),
     "fit": ("fit a triangular structure to an image and write it", add_fit_args, cmd_fit),
+    "fit-lights": ("estimate an image's lights and their weights, write them",
+                   add_lights_args, cmd_fit_lights),
     "plot": ("draw an image's colours as a point cloud (PNG)", add_plot_args, cmd_plot),
     "compare": ("labelled before/after contact sheet (PNG)", add_compare_args, cmd_compare),
     "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", add_bake_args,
