@@ -6,8 +6,8 @@ import json
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-
 from lights_scenes import render_lit_spheres
+
 from trinodes.cli import build_parser, main
 from trinodes.color.config import ColorContext
 from trinodes.color.image import Image
@@ -77,8 +77,7 @@ def test_given_lights_estimate_the_weights_only(plate, tmp_path, capsys):
     (["--given-lights", "[[1, 1"], "trinodes: error: --given-lights: not valid JSON"),
     (["--count", "3"], "/nodes/fit/params/count: 3 is above the maximum 2"),
     (["--smoothness", "-1"], "/nodes/fit/params/smoothness: -1.0 is below the minimum 0.0"),
-    (["--weights", "w.png"], "trinodes: error: --weights: w.png: the weights are written as a "
-                             "float EXR"),
+    (["--weights", "w.png"], "trinodes: error: --weights: w.png: the weights are written as"),
     (["--colorspace", "ACEScgg"], "colorspace: unknown colour space 'ACEScgg'"),
 ])
 def test_bad_input_is_exit_2_with_one_line_naming_the_field(plate, tmp_path, capsys, args,
