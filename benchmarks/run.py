@@ -30,6 +30,10 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
    edit, recolor, filter, gamut, exposure): peak RSS of the process <= 0.6 x the frame's float32
    RGB size (768 MiB).
 6. linear cost: targets 1 and 4 at 1, 4 and 16 Mpx; per-Mpx cost at 16 Mpx <= 1.25 x at 1 Mpx.
+7. fit_illuminants (two lights estimated) on a 1 Mpx scene of spheres under two lights
+   (1224x816, ``tests/lights_scenes.py``): <= 1.0 s; ``fit_structure`` (k=6) on the same frame,
+   timed in the same rounds, printed beside it as its reference (``benchmarks/fit_lights.py``
+   has the details: lights given, balance, relight, accuracy).
 """
 
 from __future__ import annotations
@@ -441,7 +445,28 @@ def scale_graph(src, dst):
 
 
 #: Target number -> function ``(ctx) -> [rows]``, run in this order.
-TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 5: target_5}
+def target_7(ctx):
+    # the synthetic two-light scene lives with the tests (function level: only this target)
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from lights_scenes import render_lit_spheres
+
+    from trinodes.method.fit import fit_structure
+    from trinodes.method.lights import fit_illuminants
+    from trinodes.threads import set_threads
+
+    set_threads(ctx.threads)
+    frame = render_lit_spheres(size=408, noise=0.001, seed=1).image  # 1224 x 816
+    times = race({"lights": lambda: fit_illuminants(frame),
+                  "structure": lambda: fit_structure(frame, k=6)}, ctx.repeat)
+    size = f"{frame.shape[1]}x{frame.shape[0]}"
+    return [row(7, f"fit_illuminants {size}, two lights estimated", times["lights"], 1.0,
+                "1.0 s budget", 1.0, note=f"fit_structure k=6 same frame, same rounds "
+                                          f"{times['structure']:.3f} s"),
+            row(7, "fit_illuminants vs fit_structure k=6, same frame (info)", times["lights"],
+                times["structure"], "fit_structure k=6 on the same frame", np.inf)]
+
+
+TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 5: target_5, 7: target_7}
 
 
 # -- preview accuracy and bake round trip ----------------------------------------------------------
