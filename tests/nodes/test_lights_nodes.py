@@ -293,3 +293,26 @@ def test_a_failed_lights_write_leaves_no_file(tmp_path, fitted):
     with pytest.raises(TrinodesError, match="is a folder, not a lights file"):
         g.render(targets=["l"])
     assert list(tmp_path.iterdir()) == [target]
+
+
+def test_the_example_graph_renders_at_reduced_size(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    folder = os.path.join(root, "graphs")
+    small = tmp_path / "oranges.png"
+    subprocess.run([os.path.join(os.path.dirname(sys.executable), "oiiotool"),
+                    os.path.join(folder, "../trinodes/data/demo/oranges.jpg"), "--resize",
+                    "178x200", "-o", str(small)], check=True, capture_output=True)
+    g = Graph.load(os.path.join(folder, "relight_balance.json"))
+    assert g.validate() == []
+    assert all(g.nodes[n].params["path"].startswith("out/")
+               for n in ("out", "weights", "save_lights"))
+    g = g.with_overrides({"src.path": str(small), "out.path": str(tmp_path / "out.png"),
+                          "weights.path": str(tmp_path / "w.exr"),
+                          "save_lights.path": str(tmp_path / "l.json")})
+    result = g.render()
+    assert sorted(result.written) == sorted(str(tmp_path / n) for n in ("out.png", "w.exr",
+                                                                       "l.json"))
