@@ -22,15 +22,13 @@ ALLOWED = {
     "top": {"ground", "color", "method", "engine", "nodes", "top"},
 }
 #: (importer, imported) allowed across the layers for now, and why
-EXCEPTIONS = {
-    ("trinodes.nodes.structure", "trinodes.sequence.shot"):
-        "ShotAccumulator, until the shot modes stream through the pooled histogram type",
-}
+EXCEPTIONS: dict = {}
 #: modules a function may import (numba compiles on import of the kernel modules; dask is an
 #: optional extra), and the façade's lazy attributes
 FUNCTION_LEVEL = {"trinodes.method.fit", "trinodes.method.recolor", "trinodes.method.filter",
                   "trinodes.method.gamut", "trinodes.method.layers", "trinodes.method.distance",
-                  "trinodes.method._kernels", "trinodes.sequence.dask"}
+                  "trinodes.method._kernels", "trinodes.method.histogram",
+                  "trinodes.sequence.dask"}
 
 
 def layer(module: str) -> str:

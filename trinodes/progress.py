@@ -6,7 +6,7 @@ A progress bar on stderr while a render runs when stderr is a terminal; otherwis
 log file) timestamped progress lines: one per frame of a shot, and one each 10 % of a single
 frame's nodes. Then one summary line. Nothing at all when quiet.
 
-Public API: :class:`Progress`, :data:`LOG_LEVELS`.
+Public API: :class:`Progress`, :data:`LOG_LEVELS`, :func:`compiling_notice`.
 """
 
 from __future__ import annotations
@@ -14,16 +14,42 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress", "LOG_LEVELS"]
+__all__ = ["Progress", "LOG_LEVELS", "compiling_notice", "COMPILING"]
 
 #: Log levels of the command line, least verbose first: ``error`` is ``--quiet`` (errors only),
 #: ``warning`` adds warnings, ``info`` (the default) progress, the summary and the written files,
 #: ``debug`` (``--verbose``) per-node timings and the colour set-up.
 LOG_LEVELS = ("error", "warning", "info", "debug")
 
+#: What :func:`compiling_notice` prints.
+COMPILING = "compiling kernels for this machine, first run only"
+
+_noticed = False
+
 
 def _stamp() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S")
+
+
+def compiling_notice(stream=None) -> None:
+    """Say once per process, on stderr, that kernels are being compiled (called by the kernels).
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> compiling_notice(out)
+    >>> compiling_notice(out)
+    >>> out.getvalue().count(COMPILING) <= 1
+    True
+    """
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    stream = stream or sys.stderr
+    stream.write(COMPILING + "\n")
+    stream.flush()
 
 
 class Progress:

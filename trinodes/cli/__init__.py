@@ -3,7 +3,8 @@ The ``trinodes`` command
 ========================
 
 ``trinodes COMMAND ...``: one module per command (:mod:`.render`, :mod:`.validate`,
-:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.lights`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`), the options
+:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.lights`, :mod:`.plot`, :mod:`.compare`,
+:mod:`.bake`, :mod:`.edit`), the options
 they share in :mod:`.options`, and here the table of commands and :func:`main`, which turns
 errors into one line each on stderr and an exit status (:data:`~.options.EXIT_STATUSES`: 0
 success, 2 bad input, 3 frames skipped, 130 interrupted, 143 terminated, 1 internal error);
@@ -26,6 +27,7 @@ from ..errors import TrinodesError, ValidationError
 from .bake import add_bake_args, cmd_bake
 from .compare import add_compare_args, cmd_compare
 from .demo import add_demo_args, cmd_demo
+from .edit import add_edit_args, cmd_edit
 from .fit import add_fit_args, cmd_fit
 from .lights import add_lights_args, cmd_fit_lights
 from .nodes import add_nodes_args, cmd_nodes
@@ -49,6 +51,7 @@ COMMANDS = {
     "compare": ("labelled before/after contact sheet (PNG)", add_compare_args, cmd_compare),
     "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", add_bake_args,
              cmd_bake),
+    "edit": ("edit a graph's triangles in the browser (local editor)", add_edit_args, cmd_edit),
     "demo": ("render the bundled example on the bundled photograph", add_demo_args, cmd_demo),
 }
 

@@ -35,12 +35,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trinodes.method.edit import resolve_triangle
 from trinodes.method.filter import nearest_index, nearest_index_reference
-from trinodes.method.recolor import (BLOCK, CHUNK, F32, JIT, KMAX, TWO_PI, F1, as_pixels,
-                                     bracket, const_tuple, fast_atan2, frame_consts, n_chunks)
+from trinodes.method._kernels import (F32, JIT, TWO_PI, F1, as_pixels, block_kernel,
+                                      const_tuple, fast_atan2, frame_consts, frame_coords)
+from trinodes.method.recolor import KMAX, bracket
 
 __all__ = ["structure_layers", "all_layers", "structure_layers_reference", "LAYER_MODES"]
 
@@ -96,15 +97,12 @@ def _membership_rows(structure, sel) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1)
 
 
+@block_kernel(out_width=1)
 @njit(**JIT)
-def _soft_block(px, out, fs, rows, inv_rmin):
+def _soft_kernel(px, out, scratch, fs, rows, inv_rmin):
     """Soft membership of one block; ``inv_rmin`` 0 disables the chroma ramp."""
     for n in range(px.shape[0] // 3):
-        dx = px[3 * n] - F32(fs[0])
-        dy = px[3 * n + 1] - F32(fs[1])
-        dz = px[3 * n + 2] - F32(fs[2])
-        x = dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5])
-        y = dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8])
+        x, y, _, _, _, _ = frame_coords(px[3 * n], px[3 * n + 1], px[3 * n + 2], fs)
         th = fast_atan2(y, x)
         E, F = F32(rows[1]), F32(rows[2])
         for j in range(1, len(rows) // 3):
@@ -113,16 +111,6 @@ def _soft_block(px, out, fs, rows, inv_rmin):
             F = F32(rows[3 * j + 2]) if take else F
         ramp = min(np.sqrt(x * x + y * y) * inv_rmin, F1) if inv_rmin > 0 else F1
         out[n] = (E + F * th) * ramp
-
-
-@njit(parallel=True, **JIT)
-def _soft_kernel(px, out, fs, rows, inv_rmin, n_blocks, n_chunk):
-    n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            _soft_block(px[3 * lo:3 * hi], out[lo:hi], fs, rows, inv_rmin)
 
 
 def _soft(px, structure, sel, inv_rmin):
@@ -135,7 +123,7 @@ def _soft(px, structure, sel, inv_rmin):
             pad[::3] = np.inf
             rows = const_tuple(np.concatenate([rows, pad]))
         _soft_kernel(px.reshape(-1), out, const_tuple(frame_consts(structure.frame)), rows,
-                     F32(inv_rmin), *n_chunks(px.shape[0]))
+                     F32(inv_rmin))
     return out
 
 

@@ -25,6 +25,7 @@ from ..errors import Issue, StructureError
 from ..files import file_identity
 from ..method.edit import edit_structure
 from ..method.names import vertex_names
+from ..method.separation import MIN_SEPARATION_DEG, coincident_pairs, merge_coincident
 from ..method.structure import Structure
 from ..names import NameTable
 from .kinds import STRUCTURE
@@ -128,7 +129,8 @@ class FitStructure(Node):
                                            doc="Which pixels count (a mask or an image channel)."))
     outputs = (Output("structure", STRUCTURE),)
     params = (
-        Int("k", 3, min=1, max=16, doc="Number of triangles (ignored when init is given)."),
+        Int("k", 3, min=1, max=16, allow=("auto",), doc="Number of triangles (ignored when init "
+            "is given); auto: one per prominent hue peak (meta.fit.auto_k says why)."),
         JSONValue("init", None, validator=_init_issues, doc="Initial RGB vertices (optional)."),
         Vector("black", [0.0, 0.0, 0.0], doc="Black end of the illuminant axis."),
         Vector("white", [1.0, 1.0, 1.0], doc="White end of the illuminant axis."),
@@ -148,6 +150,10 @@ class FitStructure(Node):
               "1: the first frame's structure throughout)."),
         FilePath("structures", None, optional=True, doc="track: per-frame files, a frame pattern "
                  "(structure.####.json); frames: file keeping the held structure (optional)."),
+        Float("min_separation_deg", MIN_SEPARATION_DEG, min=0.0, max=90.0, doc="Vertices closer "
+              "in hue whose colours overlap are one population: a warning, or merged."),
+        Bool("merge", False, doc="Merge near-coincident vertices (fewer triangles) instead of "
+             "warning."),
     )
 
     def check(self, params, where, ctx):
@@ -174,11 +180,21 @@ class FitStructure(Node):
     def _fit(self, colors, weights, p, ctx, min_chroma):
         from ..method.fit import fit_structure  # numba: compiles on import
 
-        return fit_structure(
-            colors, k=p.k if p.init is None else None, init=p.init, black=p.black, white=p.white,
-            weights=weights, min_chroma=min_chroma, tolerance_deg=p.tolerance_deg,
-            max_iterations=p.max_iterations, fit_extent=p.fit_extent,
-            working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+        k = None if p.init is not None or p.k == "auto" else p.k
+        options = dict(black=p.black, white=p.white, tolerance_deg=p.tolerance_deg,
+                       max_iterations=p.max_iterations, fit_extent=p.fit_extent,
+                       working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+        structure = fit_structure(colors, k=k, init=p.init, weights=weights,
+                                  min_chroma=min_chroma, **options)
+        pairs = coincident_pairs(colors, structure, weights, p.min_separation_deg, min_chroma)
+        if not pairs:
+            return structure
+        if p.merge:
+            return merge_coincident(colors, structure, weights, p.min_separation_deg, min_chroma,
+                                    **options)
+        meta = dict(structure.meta)
+        meta["fit"] = {**meta.get("fit", {}), "coincident": pairs}
+        return structure.replace(meta=meta)
 
     def compute(self, inputs, p, ctx):
         if p.mode != "single":
@@ -190,11 +206,7 @@ class FitStructure(Node):
 
     def stream_accumulator(self, inputs, p, ctx):
         if p.mode != "single":
-            # function-level, and the one import of nodes/ from sequence/ left: the shot modes'
-            # stream consumer goes with the pooled histogram type (method/histogram.py)
-            from ..sequence.shot import ShotAccumulator
-
-            return ShotAccumulator(self, p, ctx)
+            return _ShotModeAccumulator(self, p, ctx)
         return _HistogramAccumulator(self, inputs, p, ctx)
 
     def _finish(self, structure, ctx):
@@ -204,62 +216,47 @@ class FitStructure(Node):
             ctx.warn(f"triangle {i} has no colours assigned; its vertex was kept")
         for pair in structure.meta.get("fit", {}).get("merged", []):
             ctx.warn(f"vertices {pair[0]} and {pair[1]} ended closer than 0.1 degrees")
+        for pair in structure.meta.get("fit", {}).get("coincident", []):
+            i, j = pair["pair"]
+            ctx.warn(f"triangles {i} ({structure.names[i]}) and {j} ({structure.names[j]}) are "
+                     f"{pair['separation_deg']:.1f} degrees apart and their colours overlap: "
+                     f"nearly the same triangle twice; fit fewer (k={structure.k - 1}) or set "
+                     f"merge: true")
         return structure
 
 
+class _ShotModeAccumulator:
+    """Stream consumer of a shot-mode fit: the streamed frame is not what it fits (its
+    :data:`SHOT_MODES` entry fits the reference frames, or reads the tracked structure)."""
+
+    def __init__(self, node, p, ctx):
+        self.node, self.p, self.ctx = node, p, ctx
+
+    def add(self, strip, row) -> None:
+        pass
+
+    def finish(self) -> dict:
+        return {"structure": SHOT_MODES[self.p.mode].structure(self.node, self.p, self.ctx)}
+
+
 class _HistogramAccumulator:
-    """Streaming fit: a colour histogram per strip, merged, then one fit on the merged cells.
-
-    The chroma weight is applied once, per pixel, in the strip histograms; the final fit runs on
-    the cells with ``min_chroma = 0``, so no weight is applied twice. When the merged cells grow
-    large they are re-binned (same grid size), which keeps memory bounded.
-    """
-
-    MAX_POINTS = 2_000_000
+    """Streaming fit: the strips pooled in one colour histogram, then one fit on its cells
+    (see :class:`~trinodes.method.histogram.PooledHistogram`)."""
 
     def __init__(self, node, inputs, p, ctx):
+        from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
+
         self.node, self.mask, self.p, self.ctx = node, inputs.get("weights"), p, ctx
-        self.points, self.weights, self.count, self.pixels = [], [], 0, []
+        self.pool = PooledHistogram(p.black, p.white, p.min_chroma, p.bins, binned=p.binned)
 
     def add(self, strip, row):
-        from ..method.fit import color_histogram  # numba: compiles on import
-
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
         weights = self.node._weights(strip, self.mask, self.ctx, rows)
-        rgb = linear_rgb(strip, self.ctx)
-        if not self.p.binned:  # the exact (unbinned) fit needs every pixel
-            self.pixels.append((rgb.reshape(-1, 3), None if weights is None else weights.ravel()))
-            return
-        points, w = color_histogram(rgb, self.p.black, self.p.white,
-                                    weights=weights, min_chroma=self.p.min_chroma, bins=self.p.bins)
-        self.points.append(points)
-        self.weights.append(w)
-        self.count += len(w)
-        if self.count > self.MAX_POINTS:
-            self._compact()
-
-    def _merged(self):
-        points = np.concatenate(self.points) if self.points else np.zeros((0, 3), np.float32)
-        weights = np.concatenate(self.weights) if self.weights else np.zeros(0)
-        return points, weights
-
-    def _compact(self):
-        from ..method.fit import color_histogram  # numba: compiles on import
-
-        points, weights = self._merged()
-        points, weights = color_histogram(points, self.p.black, self.p.white, weights=weights,
-                                          min_chroma=0.0, bins=self.p.bins)
-        self.points, self.weights, self.count = [points], [weights], len(weights)
+        self.pool.add(linear_rgb(strip, self.ctx), weights)
 
     def finish(self):
-        if self.pixels:
-            rgb = np.concatenate([px for px, _ in self.pixels])
-            masks = [w for _, w in self.pixels]
-            weights = None if masks[0] is None else np.concatenate(masks)
-            structure = self.node._fit(rgb, weights, self.p, self.ctx, self.p.min_chroma)
-            return {"structure": self.node._finish(structure, self.ctx)}
-        points, weights = self._merged()
-        structure = self.node._fit(points, weights, self.p, self.ctx, 0.0)
+        points, weights, min_chroma = self.pool.cloud()
+        structure = self.node._fit(points, weights, self.p, self.ctx, min_chroma)
         return {"structure": self.node._finish(structure, self.ctx)}
 
 
