@@ -3,13 +3,14 @@ The ``trinodes`` command
 ========================
 
 ``trinodes COMMAND ...``: one module per command (:mod:`.render`, :mod:`.validate`,
-:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.plot`, :mod:`.compare`, :mod:`.bake`,
-:mod:`.edit`, :mod:`.schema`), the options they share in :mod:`.options`, and here the table of
-commands and :func:`main`, which turns errors into one line each on stderr and an exit status
-(:data:`~.options.EXIT_STATUSES`: 0 success, 2 bad input, 3 frames skipped, 130 interrupted, 143
-terminated, 1 internal error); ``--debug`` adds the traceback. With ``render --json`` an error is
-also a JSON object on stdout (``exit_status``, ``error``). The commands of :data:`LOGGED` take
-``--log-level`` (:func:`~.options.add_log_args`). ``python -m trinodes.cli`` runs it too.
+:mod:`.nodes`, :mod:`.demo`, :mod:`.fit`, :mod:`.lights`, :mod:`.plot`, :mod:`.compare`,
+:mod:`.bake`, :mod:`.edit`, :mod:`.schema`), the options they share in :mod:`.options`, and here
+the table of commands and :func:`main`, which turns errors into one line each on stderr and an exit
+status (:data:`~.options.EXIT_STATUSES`: 0 success, 2 bad input, 3 frames skipped, 130
+interrupted, 143 terminated, 1 internal error); ``--debug`` adds the traceback. With ``render
+--json`` an error is also a JSON object on stdout (``exit_status``, ``error``). The commands of
+:data:`LOGGED` take ``--log-level`` (:func:`~.options.add_log_args`). ``python -m trinodes.cli``
+runs it too.
 
 Public API: :func:`main`, :func:`build_parser`, :data:`COMMANDS`, :data:`LOGGED`.
 """
@@ -32,6 +33,7 @@ from .compare import add_compare_args, cmd_compare
 from .demo import add_demo_args, cmd_demo
 from .edit import add_edit_args, cmd_edit
 from .fit import add_fit_args, cmd_fit
+from .lights import add_lights_args, cmd_fit_lights
 from .nodes import add_nodes_args, cmd_nodes
 from .options import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_STATUSES,
                       EXIT_TERMINATED, add_common_args, add_log_args, log_streams)
@@ -48,6 +50,8 @@ COMMANDS = {
     "validate": ("check a graph file without rendering", add_validate_args, cmd_validate),
     "nodes": ("list the available nodes", add_nodes_args, cmd_nodes),
     "fit": ("fit a triangular structure to an image and write it", add_fit_args, cmd_fit),
+    "fit-lights": ("estimate an image's lights and their weights, write them",
+                   add_lights_args, cmd_fit_lights),
     "plot": ("draw an image's colours as a point cloud (PNG)", add_plot_args, cmd_plot),
     "compare": ("labelled before/after contact sheet (PNG)", add_compare_args, cmd_compare),
     "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", add_bake_args,
@@ -59,7 +63,7 @@ COMMANDS = {
 
 #: Commands with ``--log-level`` (``--quiet``, ``--verbose``) -> whether the command prints
 #: through its :class:`~trinodes.progress.Log` (else :func:`~.options.log_streams` filters it).
-LOGGED = {"render": True, "validate": True, "fit": False, "bake": False}
+LOGGED = {"render": True, "validate": True, "fit": False, "fit-lights": False, "bake": False}
 
 DESCRIPTION = ("Colour work on images with triangular structures in linear RGB: render, check\n"
                "and inspect graphs of nodes, fit and draw structures, export looks.")
