@@ -24,7 +24,6 @@ import os
 import time
 
 import numpy as np
-
 from frames import ROOT, UHD, reference_lut, uhd_photo  # noqa: E402
 
 W, H = UHD

@@ -34,8 +34,8 @@ import tempfile
 import time
 
 import numpy as np
-
-from frames import PHOTO as DEFAULT_IMAGE, UHD, uhd_photo  # noqa: E402
+from frames import PHOTO as DEFAULT_IMAGE  # noqa: E402
+from frames import UHD, uhd_photo
 
 W, H = UHD
 
@@ -83,7 +83,7 @@ def run(graph, frames, counts: list, repeat: int) -> list:
         for i, n in enumerate(counts):
             warm[i].append(render_frames(graph, frames, workers=n).fps)
     return [{"workers": c.workers, "threads": c.threads, "cold_fps": c.fps,
-             "fps": max(w) if w else c.fps, "runs": w} for c, w in zip(cold, warm)]
+             "fps": max(w) if w else c.fps, "runs": w} for c, w in zip(cold, warm, strict=False)]
 
 
 def main(argv=None) -> int:

@@ -186,9 +186,9 @@ def render_lit_spheres(materials=MATERIALS, lights=(WARM, COOL), positions=POSIT
     for j in range(k):  # one pass per light; the shading itself is vectorised
         to_light = pos[j] - point
         dist2 = (to_light ** 2).sum(-1)
-        l = to_light / np.sqrt(dist2)[..., None]
-        ndotl = np.clip((normal * l).sum(-1), 0.0, None) * on
-        half = l + view
+        towards = to_light / np.sqrt(dist2)[..., None]
+        ndotl = np.clip((normal * towards).sum(-1), 0.0, None) * on
+        half = towards + view
         half /= np.linalg.norm(half, axis=-1, keepdims=True)
         beta = ks * np.clip((normal * half).sum(-1), 0.0, None) ** shininess * (ndotl > 0)
         if specular is None:

@@ -55,12 +55,12 @@ def _normals(size):
 
 def _shade(n, light_dir, shininess, ks):
     """Diffuse and specular factors ``alpha, beta`` per pixel (view along +z)."""
-    l = np.asarray(light_dir, dtype=np.float64)
-    l = l / np.linalg.norm(l)
-    half = l + np.array([0.0, 0.0, 1.0])
+    towards = np.asarray(light_dir, dtype=np.float64)
+    towards = towards / np.linalg.norm(towards)
+    half = towards + np.array([0.0, 0.0, 1.0])
     half /= np.linalg.norm(half)
     beta = ks * np.clip(n @ half, 0.0, None) ** shininess
-    alpha = (1.0 - beta) * np.clip(n @ l, 0.0, None)
+    alpha = (1.0 - beta) * np.clip(n @ towards, 0.0, None)
     return alpha, beta
 
 

@@ -15,6 +15,7 @@ import sys
 import numpy as np
 import PyOpenColorIO as ocio
 import pytest
+from image_files import read_image, write_image
 
 from trinodes.bake import FORMATS, bake_section
 from trinodes.cli.bake import add_bake_args, cmd_bake
@@ -22,8 +23,6 @@ from trinodes.engine.execute import Executor
 from trinodes.engine.graph import Graph
 from trinodes.engine.preview import bake_chain, preview_processor
 from trinodes.errors import ValidationError
-
-from image_files import read_image, write_image
 
 OIIOTOOL = shutil.which("oiiotool") or os.path.join(os.path.dirname(sys.executable), "oiiotool")
 

@@ -45,7 +45,8 @@ def test_bad_graph_exits_2_with_located_one_line_errors(tmp_path, capsys):
     for command in ("validate", "render"):
         assert main([command, str(path)]) == 2
         err = capsys.readouterr().err
-        assert err.strip() == f"trinodes: error: {path}: /nodes/cc/params/gamma: unknown parameter of 'colorspace'"
+        assert err.strip() == (f"trinodes: error: {path}: /nodes/cc/params/gamma: "
+                               "unknown parameter of 'colorspace'")
         assert "Traceback" not in err
     assert not (tmp_path / "out.exr").exists()
 

@@ -17,8 +17,9 @@ Scenes: shaded spheres with a known structure (tests/synthetic.py) and the test 
 
 import numpy as np
 import pytest
-
+from image_files import read_image, write_image
 from synthetic import render_spheres
+
 from trinodes.engine.graph import Graph
 from trinodes.method.distance import triangle_distance
 from trinodes.method.edit import edit_structure
@@ -27,8 +28,6 @@ from trinodes.method.fit import fit_structure
 from trinodes.method.gamut import gamut_reproject_reference
 from trinodes.method.recolor import recolor_reference
 from trinodes.method.structure import Structure
-
-from image_files import read_image, write_image
 
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")

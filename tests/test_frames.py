@@ -5,8 +5,15 @@ import random
 import pytest
 
 from trinodes.errors import ImageIOError, ValidationError
-from trinodes.frames import (MAX_FRAMES, expand_frame, format_frames, frame_path,
-                             has_frame_pattern, parse_frames, scan_frames)
+from trinodes.frames import (
+    MAX_FRAMES,
+    expand_frame,
+    format_frames,
+    frame_path,
+    has_frame_pattern,
+    parse_frames,
+    scan_frames,
+)
 
 
 @pytest.mark.parametrize("pattern, frame, expected", [

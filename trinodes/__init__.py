@@ -17,8 +17,7 @@ Examples
 """
 
 from .color.image import Image, Mask
-from .errors import (ColorError, ImageIOError, NodeError, StructureError, TrinodesError,
-                     ValidationError)
+from .errors import ColorError, ImageIOError, NodeError, StructureError, TrinodesError, ValidationError
 
 __version__ = "0.1.0"
 
@@ -33,8 +32,8 @@ def load_builtin_nodes() -> None:
     """
     # function-level: the façade stays light (no networkx, numba or OCIO until a node is used)
     from . import nodes  # noqa: F401  (the built-in nodes register themselves)
-    from .viz import nodes as _viz_nodes  # noqa: F401  (plot_cloud, with the drawing code)
     from .sequence import shot  # noqa: F401  (fit_structure's frames and track modes)
+    from .viz import nodes as _viz_nodes  # noqa: F401  (plot_cloud, with the drawing code)
 
 
 def __getattr__(name):

@@ -77,5 +77,5 @@ def parallel_rows(function, flat, threads: int | None = None) -> None:
         function(flat)
         return
     bounds = [flat.shape[0] * i // n for i in range(n + 1)]
-    blocks = [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    blocks = [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=False)]
     list(_pool(n).map(function, blocks))

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from viz_helpers import DATA, flat, read_png, tile_box
 
 from trinodes.cli.compare import add_compare_args, cmd_compare
 from trinodes.color.config import ColorContext
@@ -13,7 +14,6 @@ from trinodes.color.image import Image
 from trinodes.color.io import write_image
 from trinodes.errors import TrinodesError
 from trinodes.viz.sheet import _layout
-from viz_helpers import DATA, flat, read_png, tile_box
 
 
 def compare_args(*argv):

@@ -46,7 +46,7 @@ def test_fit_lights_prints_and_writes_lights_and_weights(plate, tmp_path, capsys
     assert out[1].startswith("  0  rgb (") and out[2].startswith("  1  rgb (")
     d = json.loads(lights.read_text())
     assert d["trinodes_lights"] == 1 and len(d["lights"]) == 2
-    for got, true in zip(d["lights"], SCENE.lights):
+    for got, true in zip(d["lights"], SCENE.lights, strict=False):
         assert angle_deg(got, true) < 2.0
     between = angle_deg(*d["lights"])
     assert out[3] == f"  angle between lights 0 and 1: {between:.2f} deg"
@@ -66,7 +66,7 @@ def test_given_lights_estimate_the_weights_only(plate, tmp_path, capsys):
                  str(lights), *REC709]) == 0
     assert "(given;" in capsys.readouterr().out
     d = json.loads(lights.read_text())
-    for got, true in zip(d["lights"], SCENE.lights):  # as given, up to the normalisation
+    for got, true in zip(d["lights"], SCENE.lights, strict=False):  # as given, up to the normalisation
         assert angle_deg(got, true) < 1e-4
     assert d["meta"]["fit"]["given"] is True
 

@@ -6,11 +6,11 @@ import os
 
 import numpy as np
 import pytest
+from viz_helpers import DATA, assert_picture
 
 from trinodes.cli.plot import add_plot_args, cmd_plot
 from trinodes.errors import ImageIOError, StructureError, TrinodesError
 from trinodes.method.structure import Structure
-from viz_helpers import DATA, assert_picture
 
 
 def plot_args(*argv):

@@ -10,7 +10,7 @@ def test_validate_frames_names_each_missing_frame(tmp_path, capsys):
     assert main(["validate", str(graph), "--frames", "1001-1010"]) == 2
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 2
-    for line, frame in zip(lines, (1004, 1007)):
+    for line, frame in zip(lines, (1004, 1007), strict=False):
         assert line == (f"trinodes: error: {graph}: frame {frame}: /nodes/src/params/path: "
                         f"file 'plate.{frame}.exr' not found (in {tmp_path})")
     assert not list((tmp_path / "out").iterdir())

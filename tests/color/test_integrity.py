@@ -79,10 +79,8 @@ def test_intact_input_validates_and_renders(tmp_path, ext):
 def test_truncated_jpeg_streamed_is_refused(tmp_path):
     # the strip reader checks OIIO's error state after every strip too
     from trinodes.color.config import ColorContext
-    from trinodes.color.io import StripReader
+    from trinodes.color.io import StripReader, read_image
     from trinodes.errors import ImageIOError
-
-    from trinodes.color.io import read_image
 
     _, cut = _truncated(tmp_path, "jpg")
     ctx = ColorContext.from_sources(env={})

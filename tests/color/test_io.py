@@ -17,8 +17,15 @@ import pytest
 import trinodes.color.io as tio
 from trinodes.color.config import PINNED_CONFIG, ColorContext
 from trinodes.color.image import Image
-from trinodes.color.io import (FORMATS, StripReader, StripWriter, open_strips, read_data_image,
-                               read_image, write_image)
+from trinodes.color.io import (
+    FORMATS,
+    StripReader,
+    StripWriter,
+    open_strips,
+    read_data_image,
+    read_image,
+    write_image,
+)
 from trinodes.errors import ColorError, ImageIOError
 
 DATA = Path(__file__).resolve().parents[1] / "data"

@@ -1,10 +1,10 @@
 import json
 
+import engine_helpers  # noqa: F401
 import numpy as np
 import pytest
-
-import engine_helpers  # noqa: F401
 from registered import registered
+
 from trinodes.engine import ColorNode, Float
 
 CALLS = {"gain": 0}

@@ -5,10 +5,9 @@ import time
 
 import numpy as np
 import pytest
+from engine_helpers import simple_graph
 
 from trinodes.engine.graph import Graph
-
-from engine_helpers import simple_graph
 
 
 def test_only_needed_nodes_are_computed(tmp_path, calls):

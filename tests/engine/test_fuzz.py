@@ -4,7 +4,8 @@ import copy
 import json
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from trinodes.engine.graph import Graph
 from trinodes.errors import ValidationError

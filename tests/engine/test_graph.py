@@ -3,11 +3,10 @@
 import json
 
 import pytest
+from engine_helpers import simple_graph
 
 from trinodes.engine.graph import Graph, parse_set
 from trinodes.errors import ValidationError
-
-from engine_helpers import simple_graph
 
 
 def test_round_trip_to_dict_and_file(tmp_path):

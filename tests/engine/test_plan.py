@@ -7,11 +7,11 @@ import weakref
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import write_image
 
 import trinodes.engine.graph as graph_module
 import trinodes.engine.plan as plan_module
 import trinodes.engine.validate as validate_module
-from image_files import write_image
 from trinodes.engine.cache import MemoryCache
 from trinodes.engine.execute import Executor
 from trinodes.engine.graph import Graph

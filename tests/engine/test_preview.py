@@ -8,13 +8,19 @@ exact renders is bounded in tests/test_fast_paths.py (photographs).
 import numpy as np
 import PyOpenColorIO as ocio
 import pytest
+from image_files import read_image, write_image
 
 from trinodes.color.config import ColorContext
 from trinodes.engine.graph import Graph
-from trinodes.engine.preview import (SHAPERS, Shaper, bake_lut, lattice, preview_processor,
-                                     register_shaper, shaper_for)
-
-from image_files import read_image, write_image
+from trinodes.engine.preview import (
+    SHAPERS,
+    Shaper,
+    bake_lut,
+    lattice,
+    preview_processor,
+    register_shaper,
+    shaper_for,
+)
 
 
 def apply(proc, rgb):

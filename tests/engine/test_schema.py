@@ -10,6 +10,7 @@ import jsonschema
 import pytest
 
 from trinodes.engine import Graph
+from trinodes.errors import ValidationError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 GRAPHS = sorted(glob.glob(os.path.join(ROOT, "graphs", "*.json")))
@@ -63,7 +64,7 @@ def test_schema_refuses_what_validation_refuses(validator, node, where):
     for e in validator.iter_errors(doc):
         messages += " | " + " | ".join(c.message for c in (e.context or []))
     assert where in messages
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         Graph.from_dict(doc).check()
 
 

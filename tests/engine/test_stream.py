@@ -2,10 +2,9 @@
 
 import numpy as np
 import OpenImageIO as oiio
+from engine_helpers import simple_graph
 
 from trinodes.engine.graph import Graph
-
-from engine_helpers import simple_graph
 
 
 def _pixels(path):

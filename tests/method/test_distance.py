@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from trinodes.method.distance import (assign_accumulate, nearest_triangle, structure_params,
-                                      triangle_distance)
+from trinodes.method.distance import assign_accumulate, nearest_triangle, structure_params, triangle_distance
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 
@@ -66,7 +65,7 @@ def test_random_points_match_reference(tri):
     a, b, c = (np.array(x, dtype=np.float64) for x in tri)
     pts = RNG.uniform(-1.0, 2.5, (400, 3))
     d, P = triangle_distance(pts, a, b, c)
-    for p, di, Pi in zip(pts, d, P):
+    for p, di, Pi in zip(pts, d, P, strict=False):
         dr, Pr = reference(p, a, b, c)
         assert di == pytest.approx(dr, abs=1e-12)
         np.testing.assert_allclose(Pi, Pr, atol=1e-9)
@@ -76,7 +75,7 @@ def test_dense_sampling_agrees():
     a, b, c = (np.array(x, dtype=np.float64) for x in TRIANGLES[1])
     pts = RNG.uniform(-0.5, 1.5, (12, 3))
     d, _ = triangle_distance(pts, a, b, c)
-    for p, di in zip(pts, d):
+    for p, di in zip(pts, d, strict=False):
         dd = dense_distance(p, a, b, c)
         assert di <= dd + 1e-12
         assert dd - di < 2.0 / 400  # within the sampling step
@@ -113,7 +112,7 @@ def test_every_voronoi_region(tri):
     cases = _region_points(a, b, c)
     pts = np.array([p for p, _ in cases])
     d, P = triangle_distance(pts, a, b, c)
-    for (p, feature), di, Pi in zip(cases, d, P):
+    for (p, feature), di, Pi in zip(cases, d, P, strict=False):
         lam = barycentric(Pi, a, b, c)
         if feature == "face":
             assert lam.min() > 1e-6
@@ -149,7 +148,7 @@ def test_degenerate_triangles(tri):
     pts = RNG.uniform(-1, 2, (200, 3))
     d, P = triangle_distance(pts, a, b, c)
     assert np.all(np.isfinite(d)) and np.all(np.isfinite(P))
-    for p, di in zip(pts, d):
+    for p, di in zip(pts, d, strict=False):
         assert di == pytest.approx(reference(p, a, b, c)[0], abs=1e-12)
 
 

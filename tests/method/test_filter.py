@@ -15,9 +15,14 @@ from hypothesis import strategies as st
 
 from trinodes.errors import StructureError
 from trinodes.method.distance import nearest_triangle, triangle_distance
-from trinodes.method.filter import (FILTER_MODES, closest_on_triangles, nearest_index,
-                                    nearest_index_reference, structural_filter,
-                                    structural_filter_reference)
+from trinodes.method.filter import (
+    FILTER_MODES,
+    closest_on_triangles,
+    nearest_index,
+    nearest_index_reference,
+    structural_filter,
+    structural_filter_reference,
+)
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 

@@ -9,8 +9,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trinodes.method.frame import Frame
-from trinodes.method.gamut import (GAMUT_METHODS, gamut_reproject, gamut_reproject_reference,
-                                   in_gamut, register_gamut_method)
+from trinodes.method.gamut import (
+    GAMUT_METHODS,
+    gamut_reproject,
+    gamut_reproject_reference,
+    in_gamut,
+    register_gamut_method,
+)
 
 AXES = [((0, 0, 0), (1, 1, 1)), ((0.02, 0.01, 0.0), (1.0, 0.9, 0.8)),
         ((0.0, 0.0, 0.0), (0.7, 0.8, 1.0)), ((0, 0, 0), (1.2, 1.0, 0.9))]

@@ -11,8 +11,7 @@ import pytest
 from trinodes.errors import StructureError
 from trinodes.method.filter import nearest_index
 from trinodes.method.frame import Frame
-from trinodes.method.layers import (LAYER_MODES, all_layers, structure_layers,
-                                    structure_layers_reference)
+from trinodes.method.layers import LAYER_MODES, all_layers, structure_layers, structure_layers_reference
 from trinodes.method.recolor import KMAX
 from trinodes.method.structure import Structure
 

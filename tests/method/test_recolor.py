@@ -14,8 +14,14 @@ from hypothesis import strategies as st
 from trinodes.errors import StructureError
 from trinodes.method.edit import edit_structure
 from trinodes.method.frame import Frame
-from trinodes.method.recolor import (KMAX, bracket, recolor, recolor_reference, recolor_warnings,
-                                     vertex_rotations)
+from trinodes.method.recolor import (
+    KMAX,
+    bracket,
+    recolor,
+    recolor_reference,
+    recolor_warnings,
+    vertex_rotations,
+)
 from trinodes.method.structure import Structure
 
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
@@ -176,9 +182,10 @@ def test_continuity_in_hue_everywhere_and_around_vertices(k):
 
     assert 1.7 <= jump_ratio(jumps, 720) <= 2.3
     for th_i in s.angles():                                # at and around every vertex angle
-        assert 1.7 <= jump_ratio(lambda n: jumps(n, th_i), 720) <= 2.3
+        assert 1.7 <= jump_ratio(lambda n, th_i=th_i: jumps(n, th_i), 720) <= 2.3
     # across the wrap-around (theta = +-pi): the pair (last, first)
-    wrap = lambda n: max_jump(recolor(polar(fr, n, [0.25], h)[0], s, t), axis=1)[0, -1]
+    def wrap(n):
+        return max_jump(recolor(polar(fr, n, [0.25], h)[0], s, t), axis=1)[0, -1]
     assert 1.7 <= jump_ratio(wrap, 720) <= 2.3
 
 
@@ -199,7 +206,7 @@ def test_continuity_through_the_axis():
     fr = s.frame
     h = 0.4 * fr.L
     for direction in np.radians([0.0, 37.0, 101.0, -150.0]):
-        def jumps(n):
+        def jumps(n, direction=direction):
             x = np.linspace(-0.2, 0.2, n + 1)              # a line through the axis
             e = math.cos(direction) * fr.u + math.sin(direction) * fr.v
             c = (fr.black + h * fr.a + x[:, None] * e).astype(np.float32)
@@ -325,7 +332,8 @@ def test_folding_warns_and_stays_continuous():
     named = s.replace(names=["red", "green", "blue"])
     assert "'red'" in recolor_warnings(named, folded.replace(names=named.names))[0]
     fr = s.frame
-    jumps = lambda n: max_jump(recolor(polar(fr, n, [0.25], 0.8)[0], s, folded), axis=1).max()
+    def jumps(n):
+        return max_jump(recolor(polar(fr, n, [0.25], 0.8)[0], s, folded), axis=1).max()
     assert 1.7 <= jump_ratio(jumps, 720) <= 2.3
 
 

@@ -4,8 +4,8 @@ import colorsys
 
 import numpy as np
 import pytest
-
 from synthetic import render_spheres
+
 from trinodes.method.fit import fit_structure
 from trinodes.method.separation import coincident_pairs, merge_coincident
 

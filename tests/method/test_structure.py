@@ -337,7 +337,7 @@ def test_validate_non_finite_and_degenerate():
     with pytest.raises(StructureError, match=r"^white: degenerate illuminant axis"):
         s.validate()
     with pytest.raises(StructureError, match=r"^white: degenerate"):
-        s.frame
+        _ = s.frame
 
 
 def test_validate_shapes_after_mutation():

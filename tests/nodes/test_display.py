@@ -6,12 +6,11 @@ import sys
 
 import numpy as np
 import pytest
+from image_files import read_image, write_image
 
 from trinodes.color.config import ColorContext
 from trinodes.engine import Graph
 from trinodes.errors import ValidationError
-
-from image_files import read_image, write_image
 
 OIIOTOOL = os.path.join(os.path.dirname(sys.executable), "oiiotool")
 PINNED = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
@@ -41,8 +40,9 @@ def test_matches_oiiotool_ociodisplay(tmp_path, config):
     ctx = ColorContext.from_sources(cli=config, env={})
     display, view = ctx.default_display_view()
     out = tmp_path / "oiio.png"
-    subprocess.run([OIIOTOOL, "--colorconfig", config, path, "--iscolorspace", "ACEScg", "--ociodisplay", display, view,
-                    "-d", "uint8", "-o", str(out)], check=True, capture_output=True)
+    subprocess.run([OIIOTOOL, "--colorconfig", config, path, "--iscolorspace", "ACEScg",
+                    "--ociodisplay", display, view, "-d", "uint8", "-o", str(out)], check=True,
+                   capture_output=True)
     theirs = read_image(out) * 255.0
     codes = np.clip(np.round(ours.rgb * 255.0), 0, 255)
     assert np.abs(codes - np.round(theirs)).max() <= 1.0

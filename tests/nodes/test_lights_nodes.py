@@ -73,7 +73,7 @@ def test_fit_gives_lights_and_data_weights_summing_to_one(fitted):
     lights, weights = result.outputs["fit"]["lights"], result.outputs["fit"]["weights"]
     assert isinstance(lights, Lights) and lights.k == 2
     assert lights.working_space == WORK
-    for got, true in zip(lights.colors, SCENE.lights):
+    for got, true in zip(lights.colors, SCENE.lights, strict=False):
         assert angle_deg(got, true) < 2.0
     assert weights.channels == ("w0", "w1") and weights.colorspace == "Raw"
     assert weights.pixels.dtype == np.float32 and weights.size == (SCENE.image.shape[1],

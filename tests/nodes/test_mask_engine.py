@@ -3,10 +3,10 @@
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import write_image as write
 
 from trinodes.engine import Graph
 from trinodes.errors import NodeError
-from image_files import write_image as write
 
 CHAIN = (("exposure", {"stops": 0.5}),
          ("cdl", {"slope": [1.1, 1.0, 0.9], "power": [1.0, 1.1, 1.0]}),

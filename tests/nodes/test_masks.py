@@ -3,6 +3,7 @@
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import write_image as write
 from scipy.ndimage import gaussian_filter
 
 from trinodes.color.config import ColorContext
@@ -13,7 +14,6 @@ from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 from trinodes.nodes.masks import window
 from trinodes.nodes.point import luma_weights
-from image_files import write_image as write
 
 
 def graph(tmp_path, pixels, channels=None):

@@ -3,11 +3,11 @@
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import write_image as write
 
 from trinodes.engine import Graph
 from trinodes.errors import NodeError
 from trinodes.nodes.merge import MERGE_OPS
-from image_files import write_image as write
 
 
 def rgba(seed, shape=(6, 7)):

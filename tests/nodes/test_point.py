@@ -8,13 +8,14 @@ import sys
 import numpy as np
 import PyOpenColorIO as ocio
 import pytest
+from image_files import read_image as read_exr
+from image_files import write_image as write_exr
 
 from trinodes.color.config import CPU_OPTIMIZATION, ColorContext, shipped_configs
 from trinodes.engine import Graph, registry
 from trinodes.engine.node import RenderContext
 from trinodes.engine.params import Params
 from trinodes.nodes.point import luma_weights
-from image_files import read_image as read_exr, write_image as write_exr
 
 OIIOTOOL = os.path.join(os.path.dirname(sys.executable), "oiiotool")
 REC709 = {"config": "trinodes://rec709"}

@@ -5,12 +5,12 @@ import json
 import os
 
 import numpy as np
-import pytest
 import PyOpenColorIO as ocio
-
-from synthetic import render_spheres
-from trinodes.color.image import Image
+import pytest
 from registered import registered
+from synthetic import render_spheres
+
+from trinodes.color.image import Image
 from trinodes.engine import Node, Output
 from trinodes.engine.graph import Graph
 from trinodes.errors import NodeError, ValidationError

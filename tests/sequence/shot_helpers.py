@@ -4,7 +4,6 @@ import json
 import os
 
 import numpy as np
-
 from synthetic import render_spheres
 
 #: Diffuse colours of the three spheres of every shot.

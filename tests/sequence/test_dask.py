@@ -14,6 +14,7 @@ distributed = pytest.importorskip("distributed")
 import slow_node  # noqa: E402
 from registered import registered  # noqa: E402
 from shot_helpers import link_shot, write_graph, write_sphere_shot  # noqa: E402
+
 from trinodes.cli import main  # noqa: E402
 from trinodes.engine import Graph  # noqa: E402
 from trinodes.errors import FrameError, TrinodesError  # noqa: E402

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-
 from shot_helpers import link_shot, write_graph, write_sphere_shot
+
 from trinodes.cli import main
 from trinodes.engine import Graph
 from trinodes.errors import FrameError
@@ -68,7 +68,7 @@ def test_render_frames_writes_each_frame_with_its_number(shot, capsys):
     expected = [os.path.join(folder, "out", f"o.{f}.exr") for f in FRAMES]
     assert out.split() == expected
     assert "rendered 4 of 4 frames on 2 workers" in err
-    for frame, path in zip(FRAMES, expected):
+    for frame, path in zip(FRAMES, expected, strict=False):
         pixels, tag = _pixels(path)
         assert tag == frame
         single = Graph.load(graph).render(frame=frame)  # one frame in this process

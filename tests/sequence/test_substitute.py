@@ -2,8 +2,13 @@
 (:mod:`trinodes.sequence.substitute`)."""
 
 from trinodes.engine import Graph
-from trinodes.sequence.substitute import (frame_graph, frame_overrides, is_sequence_graph,
-                                          substitute_frame, template_graph)
+from trinodes.sequence.substitute import (
+    frame_graph,
+    frame_overrides,
+    is_sequence_graph,
+    substitute_frame,
+    template_graph,
+)
 
 
 def test_substitute_frame():

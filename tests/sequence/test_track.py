@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from shot_helpers import write_graph, write_sphere_shot
+
 from trinodes.engine import Graph
 from trinodes.errors import FrameError, NodeError, ValidationError
 from trinodes.method.structure import Structure
@@ -81,7 +81,7 @@ def test_the_render_runs_the_pre_pass_then_frames_use_their_structure(shot):
     # each frame's node gives its frame's file; read_structure reads the same pattern
     reader = Graph()
     reader.add("trk", "read_structure", path=str(shot / "track" / "c.####.json"))
-    for frame, path in zip(FRAMES[:6], files):
+    for frame, path in zip(FRAMES[:6], files, strict=False):
         tracked = frame_graph(graph, frame).evaluate("trk", frame=frame)
         assert tracked == Structure.load(path) == frame_graph(reader, frame).evaluate("trk")
 

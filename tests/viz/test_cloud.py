@@ -6,8 +6,9 @@ import sys
 
 import numpy as np
 import pytest
-
 from synthetic import render_spheres
+from viz_helpers import assert_picture
+
 from trinodes.color.config import ColorContext
 from trinodes.color.image import Image
 from trinodes.color.io import write_image
@@ -15,7 +16,6 @@ from trinodes.errors import ImageIOError, StructureError
 from trinodes.method.structure import Structure
 from trinodes.viz import cloud, images
 from trinodes.viz.cloud import cloud_points, plot_cloud, sample_indices
-from viz_helpers import assert_picture
 
 SMALL = (480, 240)
 

@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 import pytest
+from viz_helpers import assert_picture, read_png
 
 from trinodes.color.config import ColorContext
 from trinodes.color.image import Image
@@ -12,7 +13,6 @@ from trinodes.color.io import write_image
 from trinodes.engine import Graph, registry
 from trinodes.errors import NodeError, TrinodesError
 from trinodes.method.structure import Structure
-from viz_helpers import assert_picture, read_png
 
 
 @pytest.fixture(scope="module")

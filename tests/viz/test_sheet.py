@@ -3,13 +3,13 @@
 
 import numpy as np
 import pytest
+from viz_helpers import flat, read_png, tile_box
 
 from trinodes.color.config import ColorContext
 from trinodes.color.image import Image
 from trinodes.errors import ImageIOError
 from trinodes.viz import images
 from trinodes.viz.sheet import _layout, contact_sheet
-from viz_helpers import flat, read_png, tile_box
 
 
 def test_tiles_are_placed_pixel_for_pixel(tmp_path):

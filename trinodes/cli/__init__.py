@@ -35,8 +35,17 @@ from .edit import add_edit_args, cmd_edit
 from .fit import add_fit_args, cmd_fit
 from .lights import add_lights_args, cmd_fit_lights
 from .nodes import add_nodes_args, cmd_nodes
-from .options import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_STATUSES,
-                      EXIT_TERMINATED, add_common_args, add_log_args, log_streams)
+from .options import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_STATUSES,
+    EXIT_TERMINATED,
+    add_common_args,
+    add_log_args,
+    log_streams,
+)
 from .plot import add_plot_args, cmd_plot
 from .render import add_render_args, cmd_render
 from .schema import add_schema_args, cmd_schema

@@ -63,7 +63,7 @@ def cmd_compare(args) -> int:
               or min(min(img.size[1] for img in images), DEFAULT_TILE_HEIGHT))
     display, view = getattr(args, "display", None), getattr(args, "view", None)
     tiles = [(label, display_image(img, ctx, height, display, view, (0.15, 0.15, 0.15)))
-             for label, img in zip(labels, images)]
+             for label, img in zip(labels, images, strict=False)]
     title = getattr(args, "title", None)
     if title is None:
         shown = display or ctx.default_display_view()[0]

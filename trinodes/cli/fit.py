@@ -90,7 +90,7 @@ def cmd_fit(args) -> int:
     print(f"{args.image}: {s.k} triangles, axis {_fmt(s.black)} -> {_fmt(s.white)}, "
           f"{info.get('iterations', '?')} iterations, "
           f"{'converged' if info.get('converged') else 'not converged'}")
-    for i, (vertex, theta) in enumerate(zip(s.vertices, np.degrees(s.angles()))):
+    for i, (vertex, theta) in enumerate(zip(s.vertices, np.degrees(s.angles()), strict=False)):
         name = s.names[i] if s.names else ""
         print(f"  {i} {name:<9} vertex {_fmt(vertex)}  hue {theta:7.2f} deg  share {share[i]:6.1%}")
     if "auto_k" in info:

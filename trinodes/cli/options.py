@@ -5,8 +5,9 @@ Command-line options shared by the ``trinodes`` commands
 What the commands read from their arguments in the same way: the flags every command takes
 (``--ocio``, ``--ocio-context``, ``--debug``), the log level of the commands that render or check
 (``--log-level``, ``--quiet``, ``--verbose``), the graph file with its ``--set`` overrides, the
-``--ocio-context`` variables, the one-line colour set-up, and, for the picture commands (``plot``, ``compare``), the colour
-flags, the colour context and the PNG output check; and the exit statuses of every command.
+``--ocio-context`` variables, the one-line colour set-up, and, for the picture commands
+(``plot``, ``compare``), the colour flags, the colour context and the PNG output check; and the
+exit statuses of every command.
 
 Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
 :func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,

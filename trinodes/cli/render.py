@@ -41,8 +41,15 @@ from ..sequence.dask import SCHEDULER_ENV, render_frames_dask
 from ..sequence.local import render_frames
 from ..sequence.render import ShotPlan, skipped_summary
 from ..sequence.substitute import frame_graph
-from .options import (EXIT_OK, EXIT_SKIPPED_FRAMES, add_graph_args, colour_setup, command_log,
-                      context_vars, load_graph)
+from .options import (
+    EXIT_OK,
+    EXIT_SKIPPED_FRAMES,
+    add_graph_args,
+    colour_setup,
+    command_log,
+    context_vars,
+    load_graph,
+)
 
 __all__ = ["add_render_args", "cmd_render", "render_shot", "quality_options", "report",
            "planned_outputs", "render_summary", "SUMMARY_VERSION", "EXIT_SKIPPED_FRAMES"]

@@ -18,8 +18,7 @@ from ..errors import Issue, ValidationError
 from ..frames import parse_frames
 from ..sequence.render import ShotPlan
 from ..sequence.substitute import frame_graph
-from .options import (EXIT_OK, add_graph_args, colour_setup, command_log, context_vars,
-                      load_graph)
+from .options import EXIT_OK, add_graph_args, colour_setup, command_log, context_vars, load_graph
 
 __all__ = ["add_validate_args", "cmd_validate"]
 

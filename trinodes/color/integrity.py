@@ -157,13 +157,14 @@ def _tiff(data) -> str | None:
         return "truncated or corrupt TIFF header"
     for offsets, counts in _TIFF_PAIRS:
         if offsets in found and counts in found:
-            end = max(o + c for o, c in zip(found[offsets], found[counts]))
+            end = max(o + c for o, c in zip(found[offsets], found[counts], strict=False))
             if end > len(data):
                 return f"truncated TIFF file (image data ends at byte {end} of {len(data)})"
     return None
 
 
-_CHECKS = {".tif": _tiff, ".tiff": _tiff, ".jpg": _jpeg, ".jpeg": _jpeg, ".png": _png, ".exr": _exr, ".dpx": _dpx}
+_CHECKS = {".tif": _tiff, ".tiff": _tiff, ".jpg": _jpeg, ".jpeg": _jpeg, ".png": _png, ".exr": _exr,
+           ".dpx": _dpx}
 
 
 def truncation(path) -> str | None:

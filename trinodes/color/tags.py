@@ -3,9 +3,9 @@ trinodes attributes in every file format
 ========================================
 
 EXR and PNG keep any string attribute (``trinodes:ColorSpace``, ``trinodes:graph``...) as it is.
-(PNG: as text, numbers too). TIFF, JPEG and DPX keep only their own fields, so :func:`carry` packs every ``trinodes:*``
-attribute into one field the format does keep, as a JSON object, and :func:`unpack` unpacks it
-on reading:
+(PNG: as text, numbers too). TIFF, JPEG and DPX keep only their own fields, so :func:`carry`
+packs every ``trinodes:*`` attribute into one field the format does keep, as a JSON object, and
+:func:`unpack` unpacks it on reading:
 
 - TIFF: the ``DocumentName`` tag;
 - JPEG: the EXIF ``ImageHistory`` tag;

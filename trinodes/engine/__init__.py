@@ -14,8 +14,20 @@ from .execute import Executor, RenderResult
 from .graph import FORMAT_VERSION, Graph, NodeDef, parse_set
 from .kinds import IMAGE, MASK, register_kind
 from .node import ColorNode, Input, Node, Output, RenderContext
-from .params import (REQUIRED, Bool, Choice, ColorSpace, FilePath, Float, FloatOrList, Int,
-                     JSONValue, Params, String, Vector)
+from .params import (
+                     REQUIRED,
+                     Bool,
+                     Choice,
+                     ColorSpace,
+                     FilePath,
+                     Float,
+                     FloatOrList,
+                     Int,
+                     JSONValue,
+                     Params,
+                     String,
+                     Vector,
+)
 from .registry import register
 
 __all__ = [

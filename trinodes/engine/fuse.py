@@ -11,8 +11,9 @@ thread budget, instead of one pass per node.
 node that is not an OCIO transform (``recolor``, ``structural_filter``, ``gamut_reproject``, any
 plugin point operator) is baked into ``shaper -> Lut3D`` (:mod:`.preview`) and applied as one
 processor (the process keeps its last bakes, keyed by content without the image: frames of a
-shot, or a re-render with a new plate, through the same look do not bake again); chains of OCIO transforms only are fused as above, with OCIO's default optimisation
-(its fast log/exp/pow, relative error about 2e-5: about twice as fast on log and power curves).
+shot, or a re-render with a new plate, through the same look do not bake again); chains of OCIO
+transforms only are fused as above, with OCIO's default optimisation (its fast log/exp/pow,
+relative error about 2e-5: about twice as fast on log and power curves).
 
 A run of nodes fuses when each one after the first takes the previous one's image, the earlier
 ones have no other consumer and are not render targets, none has a mask, and all agree on

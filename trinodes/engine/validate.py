@@ -142,7 +142,8 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     :meth:`~trinodes.engine.node.Node.probe`), or that its
     :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
     pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
-    them, except frame patterns when ``frame`` is given (a shot checks each frame's files). ``probe(name)``: the node's header (a render's :meth:`Plan.header
+    them, except frame patterns when ``frame`` is given (a shot checks each frame's files).
+    ``probe(name)``: the node's header (a render's :meth:`Plan.header
     <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe.
     ``classes``: the graph's :func:`node_classes`, when the caller has them."""
     classes = node_classes(graph) if classes is None else classes

@@ -50,11 +50,11 @@ peaks and their prominences, recorded as ``meta["fit"]["auto_k"]``. On synthetic
 shaded spheres with hues at least 30° apart, random saturation and value and 2 % noise it finds
 the number of materials in 49 of 50 seeded scenes (``tests/method/test_separation.py``); a
 forced ``k`` larger than the image's populations splits one of them, which
-:mod:`trinodes.method.separation` detects. The colours nearest in angle to each angle give that vertex's ``r`` and ``h`` by
-:data:`EXTENT_RULE` (pushed out along the ray from black to at least ``0.05 L``). Vertices are
-ordered by angle from red (0°) upwards. If two vertices end closer than 0.1°, the one with the
-smaller share is re-seeded as above and the fit continues (at most ``k`` times); remaining merges,
-and all merges of a user initialisation, are reported in ``meta["fit"]["merged"]``.
+:mod:`trinodes.method.separation` detects. The colours nearest in angle to each angle give that
+vertex's ``r`` and ``h`` by :data:`EXTENT_RULE` (pushed out along the ray from black to at
+least ``0.05 L``). Vertices are ordered by angle from red (0°) upwards. If two vertices end
+closer than 0.1°, the one with the smaller share is re-seeded as above and the fit continues (at
+most ``k`` times); remaining merges, and all merges of a user initialisation, are reported in ``meta["fit"]["merged"]``.
 """
 
 from __future__ import annotations
@@ -67,8 +67,14 @@ import numpy as np
 from trinodes.errors import StructureError
 from trinodes.method.distance import assign_accumulate
 from trinodes.method.frame import AXIS_EPS
-from trinodes.method.histogram import (DEFAULT_BINS, _bin_shape, _flatten, _histogram_cloud,
-                                       _pixel_cloud, color_histogram)
+from trinodes.method.histogram import (
+    DEFAULT_BINS,
+    _bin_shape,
+    _flatten,
+    _histogram_cloud,
+    _pixel_cloud,
+    color_histogram,
+)
 from trinodes.method.peaks import find_peaks
 from trinodes.method.structure import MIN_SEPARATION_DEG, Structure
 
@@ -150,7 +156,7 @@ def _extents(cloud, frame, labels, k, r, h):
 def _merged_pairs(theta):
     sep = math.radians(MIN_SEPARATION_DEG)
     gaps = np.abs(_wrap(theta[:, None] - theta[None, :]))
-    return [[int(j), int(i)] for i, j in zip(*np.nonzero(np.tril(gaps < sep, -1)))]
+    return [[int(j), int(i)] for i, j in zip(*np.nonzero(np.tril(gaps < sep, -1)), strict=False)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -203,7 +209,7 @@ def auto_k(hist) -> dict:
     k = 1 if len(prom) == 0 else int(np.sum(prom >= _AUTO_K_PROMINENCE * prom[0]))
     top = prom[0] if len(prom) else 1.0
     peaks = [{"hue_deg": round(float(np.degrees(_wrap(a))), 2),
-              "prominence": round(float(p / top), 4)} for a, p in zip(angles, prom)]
+              "prominence": round(float(p / top), 4)} for a, p in zip(angles, prom, strict=False)]
     return {"k": min(max(k, 1), _AUTO_K_MAX), "threshold": _AUTO_K_PROMINENCE,
             "max_k": _AUTO_K_MAX, "peaks": peaks}
 
@@ -403,7 +409,7 @@ def _check_params(k, min_chroma, tolerance_deg, max_iterations):
 def _fit_meta(state, init_kind, binned, bins, n_points):
     total = float(state.wsum.sum())
     share = state.wsum / total if total > 0 else np.zeros_like(state.wsum)
-    mean_d = [float(d / w) if w > 0 else None for d, w in zip(state.dsum, state.wsum)]
+    mean_d = [float(d / w) if w > 0 else None for d, w in zip(state.dsum, state.wsum, strict=False)]
     return {"iterations": int(state.iterations), "converged": bool(state.converged),
             "share": [float(s) for s in share], "mean_distance": mean_d,
             "empty": [int(i) for i in np.flatnonzero(state.wsum <= 0)],

@@ -15,8 +15,20 @@ from __future__ import annotations
 from ..color.image import Mask
 from ..color.io import StripReader, StripWriter, check_output, probe_image, read_image
 from ..color.provenance import provenance
-from ..engine import (IMAGE, MASK, REQUIRED, Choice, ColorSpace, FilePath, Input, JSONValue, Node,
-                      Output, String, register)
+from ..engine import (
+    IMAGE,
+    MASK,
+    REQUIRED,
+    Choice,
+    ColorSpace,
+    FilePath,
+    Input,
+    JSONValue,
+    Node,
+    Output,
+    String,
+    register,
+)
 from ..engine.pixels import premultiply, unpremultiply
 from ..errors import ColorError, ImageIOError, Issue
 from ..files import file_identity

@@ -33,8 +33,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..color.image import Mask
-from ..engine import (IMAGE, MASK, Bool, Choice, Float, Input, JSONValue, Node, Output, String,
-                      Vector, register)
+from ..engine import (
+    IMAGE,
+    MASK,
+    Bool,
+    Choice,
+    Float,
+    Input,
+    JSONValue,
+    Node,
+    Output,
+    String,
+    Vector,
+    register,
+)
 from ..engine.pixels import mask_weight
 from ..errors import Issue, NodeError
 from ..method.frame import Frame
@@ -192,9 +204,9 @@ class HueKey(Node):
     """Select pixels by hue angle about the illuminant axis.
 
     Angles are those of METHOD.md's cylindrical frame, as in the structure nodes (0 is red, 120
-    green, 240 blue with the default axis). 1 within ``width_deg / 2`` of ``center_deg``, a soft ramp over ``softness_deg`` beyond, times
-    the chroma ramp ``min(1, r / (min_chroma * L))`` that spares near-greys (whose hue means
-    nothing).
+    green, 240 blue with the default axis). 1 within ``width_deg / 2`` of ``center_deg``, a soft
+    ramp over ``softness_deg`` beyond, times the chroma ramp ``min(1, r / (min_chroma * L))``
+    that spares near-greys (whose hue means nothing).
 
     Examples
     --------

@@ -31,8 +31,7 @@ import uuid
 
 from ..errors import TrinodesError
 from ..threads import cpu_count
-from .render import (FrameOutcome, ShotPlan, ShotResult, gather, prepare_shot, render_frame,
-                     with_threads)
+from .render import FrameOutcome, ShotPlan, ShotResult, gather, prepare_shot, render_frame, with_threads
 
 __all__ = ["render_frames_dask", "connect", "SCHEDULER_ENV", "DEFAULT_RETRIES", "CONNECT_TIMEOUT"]
 

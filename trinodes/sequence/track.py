@@ -138,7 +138,7 @@ def track_node(graph, name: str, frames, color, skip_bad_frames=False,
     if not fits:
         return result
     key, span = TrackMode.key(p, color), format_frames([f for f, _ in done])
-    for (frame, path), structure in zip(done, smooth_track(fits, p.smoothing)):
+    for (frame, path), structure in zip(done, smooth_track(fits, p.smoothing), strict=False):
         structure.meta["track"] = {"frame": frame, "smoothing": p.smoothing, "frames": span,
                                    "key": key}
         structure.save(path)

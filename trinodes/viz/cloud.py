@@ -238,7 +238,8 @@ def _names(structure, fallback=None) -> list:
 
 def _labels(structure, names) -> list:
     """``"name 37.2°"`` per vertex: its name and hue angle in the structure's own frame."""
-    return [f"{name} {theta:.1f}°" for name, theta in zip(names, np.degrees(structure.angles()))]
+    angles = np.degrees(structure.angles())
+    return [f"{name} {theta:.1f}°" for name, theta in zip(names, angles, strict=False)]
 
 
 def _moved_points(points, structure, target, recolor):
@@ -430,7 +431,7 @@ def _draw_axis(ax, view, frame, structure, style):
         ax.annotate("axis", xy[0], xytext=(6, -10), textcoords="offset points", color="white",
                     fontsize=style.font * 0.8, zorder=6, path_effects=_outline(2.0))
         return
-    for point, name in zip(xy, ("black", "white")):
+    for point, name in zip(xy, ("black", "white"), strict=False):
         ax.annotate(name, point, xytext=(6, 0), textcoords="offset points", color="white",
                     fontsize=style.font * 0.8, va="center", zorder=6, path_effects=_outline(2.0))
 
@@ -438,7 +439,7 @@ def _draw_axis(ax, view, frame, structure, style):
 def _draw_triangles(ax, view, frame, structure, colours, labels, style):
     centre, _ = view.project(frame, np.stack([structure.black, structure.white]))
     centre = centre.mean(axis=0)
-    for t, colour, label in zip(structure.vertices, colours, labels):
+    for t, colour, label in zip(structure.vertices, colours, labels, strict=False):
         xy, _ = view.project(frame, np.stack([structure.black, structure.white, t]))
         ax.fill(xy[:, 0], xy[:, 1], facecolor=(*colour, 0.22), edgecolor="none", zorder=3)
         ax.plot(xy[[0, 2, 1], 0], xy[[0, 2, 1], 1], color=colour, lw=1.8, zorder=4,
