@@ -54,7 +54,8 @@ forced ``k`` larger than the image's populations splits one of them, which
 vertex's ``r`` and ``h`` by :data:`EXTENT_RULE` (pushed out along the ray from black to at
 least ``0.05 L``). Vertices are ordered by angle from red (0°) upwards. If two vertices end
 closer than 0.1°, the one with the smaller share is re-seeded as above and the fit continues (at
-most ``k`` times); remaining merges, and all merges of a user initialisation, are reported in ``meta["fit"]["merged"]``.
+most ``k`` times); remaining merges, and all merges of a user initialisation, are reported in
+``meta["fit"]["merged"]``.
 """
 
 from __future__ import annotations
