@@ -130,9 +130,10 @@ def main(argv=None) -> int:
             traceback.print_exc()
         return _json_error(args, EXIT_BAD_INPUT, text)
     except KeyboardInterrupt as exc:
-        print("trinodes: interrupted", file=sys.stderr)
-        code = EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
-        return _json_error(args, code, "interrupted")
+        terminated = isinstance(exc, _Terminated)
+        what = "interrupted (terminated: SIGTERM)" if terminated else "interrupted"
+        print(f"trinodes: {what}", file=sys.stderr)
+        return _json_error(args, EXIT_TERMINATED if terminated else EXIT_INTERRUPTED, what)
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")
         return EXIT_OK

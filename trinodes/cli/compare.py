@@ -54,7 +54,7 @@ def _labels(args) -> list:
 
 def cmd_compare(args) -> int:
     """``trinodes compare``: write a labelled contact sheet of the images."""
-    out = check_picture_output(args.output)
+    out = check_picture_output(args.output, args.images)
     labels = _labels(args)
     ctx = color_context(args)
     colorspace = getattr(args, "colorspace", "auto")

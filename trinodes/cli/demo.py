@@ -14,6 +14,7 @@ import os
 from importlib import resources
 
 from ..engine.graph import Graph
+from ..errors import ImageIOError
 from .options import EXIT_OK
 
 __all__ = ["add_demo_args", "cmd_demo", "run_demo", "demo_graphs", "DEMO_DIR"]
@@ -47,7 +48,11 @@ def _describe(graph: Graph, path: str) -> str:
 def run_demo(out_dir: str = "trinodes-demo", ocio: str | None = None, echo=print) -> list:
     """Render the demo graphs into ``out_dir``; returns the files written."""
     out_dir = os.path.abspath(out_dir)
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as exc:
+        raise ImageIOError(f"{out_dir}: cannot make the output folder: "
+                           f"{exc.strerror or exc}") from None
     written = []
     for path in demo_graphs():
         graph = _retarget(Graph.load(path), out_dir)

@@ -23,11 +23,12 @@ import contextlib
 import os
 import sys
 
-from ..color.config import ColorContext
+from ..color.config import ColorContext, environment_defaults
 from ..color.provenance import describe_color
 from ..engine.graph import Graph, parse_set
+from ..engine.validate import color_context_for
 from ..engine.variables import expand_variables
-from ..errors import ImageIOError, Issue, ValidationError
+from ..errors import ImageIOError, Issue, TrinodesError, ValidationError
 from ..progress import LOG_LEVELS, Log
 
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
@@ -169,7 +170,17 @@ def load_graph(args):
     graph = Graph.load(args.graph)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
     graph = graph.with_overrides(overrides) if overrides else graph
-    return expand_variables(graph, context_vars(args))
+    return expand_variables(graph, context_vars(args), defaults=_config_defaults(graph, args))
+
+
+def _config_defaults(graph, args) -> dict:
+    """The defaults the graph's OCIO config declares for its environment variables (none when
+    the config does not load: validation then reports it where it belongs)."""
+    try:
+        color = color_context_for(graph, ocio=getattr(args, "ocio", None))
+    except TrinodesError:
+        return {}
+    return environment_defaults(color.config)
 
 
 # -- the picture commands ----------------------------------------------------------------------
@@ -208,12 +219,18 @@ def color_context(args):
                                      context_vars=context_vars(args))
 
 
-def check_picture_output(path) -> str:
-    """Fail before any work when the picture could not be written."""
+def check_picture_output(path, inputs=()) -> str:
+    """Fail before any work when the picture could not be written, or would replace one of the
+    ``inputs`` (the images and structure files the command reads)."""
     path = os.fspath(path)
     if not path.lower().endswith(".png"):
         raise ImageIOError(f"{path}: pictures are written as PNG; give a .png file name")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise ImageIOError(f"{path}: folder {folder} does not exist")
+    for source in inputs:
+        if source and os.path.exists(source) and os.path.exists(path) \
+                and os.path.samefile(source, path):
+            raise ImageIOError(f"{path}: -o would overwrite the input {source}; write the "
+                               "picture to another file")
     return path

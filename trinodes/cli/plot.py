@@ -73,7 +73,8 @@ def _plot_size(args, has_target):
 
 def cmd_plot(args) -> int:
     """``trinodes plot``: write the point-cloud picture of an image."""
-    out = check_picture_output(args.output)
+    out = check_picture_output(args.output, (args.image, getattr(args, "structure", None),
+                                             getattr(args, "target", None)))
     ctx = color_context(args)
     target_path = getattr(args, "target", None)
     if target_path and not getattr(args, "structure", None):

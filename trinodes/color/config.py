@@ -46,7 +46,7 @@ from ..names import close_matches
 from .apply import apply_processor
 
 __all__ = ["PINNED_CONFIG", "CPU_OPTIMIZATION", "resolve_config", "config_override_note",
-           "shipped_configs", "config_variables", "ColorContext"]
+           "environment_defaults", "shipped_configs", "config_variables", "ColorContext"]
 
 PINNED_CONFIG = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
 """The config used when no other is given: versioned, never the floating ``ocio://default``."""
@@ -196,6 +196,17 @@ def _info(config) -> dict:
 def _env_key(config) -> tuple:
     """The values (``None`` when unset) of the environment variables the config reads."""
     return tuple((n, os.environ.get(n)) for n in _info(config)["names"])
+
+
+def environment_defaults(config) -> dict:
+    """``{name: default}`` of the environment variables ``config`` declares (``environment:``).
+
+    Examples
+    --------
+    >>> environment_defaults(resolve_config(cli="trinodes://shot", env={})[0])
+    {'SHOT': 'neutral'}
+    """
+    return {n: config.getEnvironmentVarDefault(n) for n in config.getEnvironmentVarNames()}
 
 
 def config_variables(config) -> dict:

@@ -17,6 +17,7 @@ import json
 import os
 from collections import OrderedDict
 
+from ..errors import TrinodesError
 from ..files import atomic_write_text, stat_identity
 from .kinds import codec, kind_of
 
@@ -106,7 +107,11 @@ class DiskCache:
 
     def __init__(self, folder: str):
         self.folder = os.path.abspath(folder)
-        os.makedirs(self.folder, exist_ok=True)
+        try:
+            os.makedirs(self.folder, exist_ok=True)
+        except OSError as exc:
+            raise TrinodesError(f"cache folder {folder}: cannot make it: "
+                                f"{exc.strerror or exc}") from None
 
     def _path(self, key: str, kind: str) -> str:
         return os.path.join(self.folder, f"{key}.{kind}.json")

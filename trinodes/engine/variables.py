@@ -4,9 +4,11 @@ Variables in parameters
 
 ``${NAME}`` in a string parameter (also inside lists and objects) expands, once, when a graph
 is loaded: from the graph's OCIO context variables (``color.context``, then ``--ocio-context``
-over them), else from the environment. An unresolved name is a validation error at the
-parameter's location; ``$${`` writes a literal ``${``; ``${frame}`` (and ``${frame:04d}``) is
-left for each frame's render (:mod:`trinodes.sequence.substitute`).
+over them), else from the environment, else from the defaults the OCIO config declares for its
+environment variables (its ``environment:`` section, as OCIO itself falls back). An unresolved
+name is a validation error at the parameter's location; ``$${`` writes a literal ``${``;
+``${frame}`` (and ``${frame:04d}``) is left for each frame's render
+(:mod:`trinodes.sequence.substitute`).
 
 Public API: :func:`expand_variables`, :func:`expand_text`.
 
@@ -64,7 +66,7 @@ def _expand(value, context, env, where, issues):
     return value
 
 
-def expand_variables(graph, context_vars=None, env=os.environ):
+def expand_variables(graph, context_vars=None, env=os.environ, defaults=None):
     """A copy of ``graph`` with ``${NAME}`` expanded in every parameter.
 
     Parameters
@@ -75,6 +77,8 @@ def expand_variables(graph, context_vars=None, env=os.environ):
         ``--ocio-context`` variables; they win over the graph's ``color.context``.
     env
         The environment, searched after the context.
+    defaults : dict
+        The config's declared defaults of its environment variables, searched last.
 
     Raises
     ------
@@ -83,6 +87,7 @@ def expand_variables(graph, context_vars=None, env=os.environ):
     """
     context = dict(graph.color.get("context", {}) or {})
     context.update(context_vars or {})
+    env = {**(defaults or {}), **env}
     g = graph.copy()
     issues = []
     for name, node in g.nodes.items():
