@@ -12,27 +12,74 @@ Names: :func:`as_pixels`, :func:`frame_consts`, :func:`const_tuple`, :func:`n_ch
 ``F32``, ``F0``, ``F1``, ``TWO_PI``.
 
 Kernels are compiled when first called (``cache=True``: once per machine); while numba compiles,
-:func:`trinodes.progress.compiling_notice` says so once on stderr.
+:func:`trinodes.progress.compiling_notice` says so once on stderr. numba itself (about a second of
+start-up, much of it numba loading its CPU target and ``scipy.linalg``) is imported only when a
+kernel first runs: the method modules decorate with this module's :func:`njit` and loop with its
+:data:`prange`, which stand in for numba's until then (see :class:`LazyKernel`).
 """
 
 from __future__ import annotations
 
 import inspect
 import math
+import os
+import threading
 
 import numpy as np
-from numba import njit, prange
-from numba.core import event
 
 from trinodes.progress import compiling_notice
 
-__all__ = ["as_pixels", "frame_consts", "const_tuple", "n_chunks", "block_kernel",
+__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels", "frame_consts", "const_tuple", "n_chunks", "block_kernel",
            "fast_atan2", "fast_sincos", "frame_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
 
-class _CompileListener(event.Listener):
+# --------------------------------------------------------------------------------------------
+# numba, loaded when a kernel first runs
+# --------------------------------------------------------------------------------------------
+
+def _prange(*args):
+    """numba's ``prange`` in a kernel; ``range`` when called from Python (the kernels' globals
+    name numba's own once numba is loaded)."""
+    return range(*args)
+
+
+prange = _prange
+
+
+_LAZY: list = []          # every LazyKernel made before numba was loaded, in order
+_LOCK = threading.RLock()
+_NUMBA = None             # the numba module once loaded
+
+
+class LazyKernel:
+    """A numba kernel whose dispatcher is made, with numba imported, when a kernel first runs.
+
+    numba resolves a kernel's callees and ``prange`` from the kernel's globals when it compiles,
+    so loading numba makes every pending kernel's dispatcher at once and puts the dispatchers (and
+    numba's ``prange``) in place of the stand-ins in those globals, before anything compiles.
+    Attributes other than ``py_func`` are the dispatcher's.
+    """
+
+    def __init__(self, py_func, options: dict):
+        self.py_func = py_func
+        self.options = options
+        self.dispatcher = None
+        self.__doc__ = py_func.__doc__
+        self.__name__ = py_func.__name__
+        self.__module__ = py_func.__module__
+
+    def __call__(self, *args, **kwargs):
+        return (self.dispatcher or load_numba_kernels()[self]).__call__(*args, **kwargs)
+
+    def __getattr__(self, name):
+        if name == "dispatcher":
+            raise AttributeError(name)
+        return getattr(self.dispatcher or load_numba_kernels()[self], name)
+
+
+class _CompileNotice:
     """Tells the user (once) that kernels are being compiled, the first time one is."""
 
     def on_start(self, ev):
@@ -42,7 +89,50 @@ class _CompileListener(event.Listener):
         pass
 
 
-event.register("numba:compile", _CompileListener())
+def load_numba_kernels() -> dict:
+    """Import numba and make the dispatcher of every pending kernel; ``{LazyKernel: dispatcher}``."""
+    global _NUMBA
+    with _LOCK:
+        if _NUMBA is None:
+            # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
+            # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
+            # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
+            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+            import numba  # start-up heavy (about a second): only once a kernel runs
+            from numba.core import event
+
+            listener = type("CompileListener", (_CompileNotice, event.Listener), {})()
+            event.register("numba:compile", listener)
+            for lazy in _LAZY:
+                lazy.dispatcher = numba.njit(**lazy.options)(lazy.py_func)
+            stand_in = _prange   # a global of this module's too, replaced below
+            namespaces = {id(lazy.py_func.__globals__): lazy.py_func.__globals__ for lazy in _LAZY}
+            for ns in namespaces.values():
+                for name, value in list(ns.items()):
+                    if isinstance(value, LazyKernel):
+                        ns[name] = value.dispatcher
+                    elif value is stand_in:
+                        ns[name] = numba.prange
+            _NUMBA = numba
+        return {lazy: lazy.dispatcher for lazy in _LAZY}
+
+
+def njit(fn=None, **options):
+    """numba's ``njit`` (same options), made when a kernel first runs; numba's own once loaded."""
+    def wrap(py_func):
+        with _LOCK:
+            if _NUMBA is not None:
+                return _NUMBA.njit(**options)(py_func)
+            lazy = LazyKernel(py_func, options)
+            _LAZY.append(lazy)
+            return lazy
+    return wrap if fn is None else wrap(fn)
+
+
+def num_threads() -> int:
+    """numba's thread count (loads numba)."""
+    load_numba_kernels()
+    return _NUMBA.get_num_threads()
 
 
 # --------------------------------------------------------------------------------------------

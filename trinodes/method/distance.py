@@ -35,7 +35,7 @@ number of points, added in chunk order.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from trinodes.method._kernels import njit, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
 from trinodes.method._kernels import JIT_EXACT

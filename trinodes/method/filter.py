@@ -56,7 +56,7 @@ import math
 import numbers
 
 import numpy as np
-from numba import njit
+from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
 from trinodes.method.distance import triangle_distance

@@ -25,9 +25,8 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
-from numba import njit, prange
+from trinodes.method._kernels import njit, num_threads, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
 from trinodes.method._kernels import (BLOCK, F0, F1, F32, JIT, JIT_EXACT, TWO_PI, const_tuple,
@@ -283,7 +282,7 @@ def _histogram_cloud(px, mask, frame, min_chroma, bins):
     shape = _bin_shape(bins)
     n_cells = int(np.prod(shape))
     # the thread count only splits the work: no sum depends on it (see _sum_kernel)
-    nchunks = max(1, min(numba.get_num_threads(), px.shape[0]))
+    nchunks = max(1, min(num_threads(), px.shape[0]))
     # the grid spans a sample of the pixels; the few outside fall in the edge cells
     stride = max(1, px.shape[0] // _RANGE_SAMPLES)
     rng = _range_kernel(*args, nchunks, stride)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
 from trinodes.method.edit import resolve_triangle
 from trinodes.method.filter import nearest_index, nearest_index_reference

@@ -75,7 +75,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from trinodes.method._kernels import njit, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import Issue, ValidationError
 

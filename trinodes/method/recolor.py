@@ -59,7 +59,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
 from trinodes.method._kernels import (F32, JIT, TWO_PI, as_pixels, block_kernel, const_tuple,
