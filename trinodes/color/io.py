@@ -80,6 +80,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from trinodes.color import tags
+from trinodes.color.apply import apply_processor
 from trinodes.files import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
 from trinodes.color.image import Image, Mask, Origin
@@ -384,7 +385,11 @@ class _Decoder:
             self.dst = self.src if keep else ctx.working_space
 
     def decode(self, raw) -> np.ndarray:
-        px = np.ascontiguousarray(raw[..., list(self.layout.source)], dtype=np.float32)
+        source = list(self.layout.source)
+        # ``raw`` is this reader's own array (fresh from OIIO): used as it is when its channels are
+        # already in order, and converted in place below; no whole-frame copy
+        px = np.ascontiguousarray(raw if source == list(range(raw.shape[-1])) else raw[..., source],
+                                  dtype=np.float32)
         colour = px[..., :self.colour]
         # the whole (contiguous) array is quick to scan; the colour channels only if it has any
         bad = nonfinite_pixels(colour) if has_nonfinite(px) else None
@@ -402,6 +407,9 @@ class _Decoder:
             rgb = px[..., :3] if self.src == self.dst else self.ctx.convert(px[..., :3],
                                                                             self.src, self.dst)
             px[..., :3] = rgb * a[..., None]
+        elif self.src != self.dst and a is None and px.shape[-1] == 3:
+            if not self.ctx.same_space(self.src, self.dst):
+                apply_processor(self.ctx.processor(self.src, self.dst), px)
         elif self.src != self.dst:
             px[..., :3] = _convert_premultiplied(self.ctx, px[..., :3], a, self.src, self.dst)
         if stored is not None:  # non-finite pixels are kept as stored, never half-converted
@@ -1092,11 +1100,17 @@ class StripWriter:
         try:
             pixels, space, channels = _strip_values(strip, self.colorspace)
             rows = self._check_strip(pixels, channels or self.in_channels)
-            block = self._encoder.encode(pixels, space)
-            y0 = self._origin_y + self._row
-            if not _write_block(self._out, y0, y0 + rows, block):
-                raise ImageIOError(f"{self.path}: cannot write pixels: {_oiio_error(self._out)}")
-            self._row += rows
+            # in bands of rows: the encoded (selected, converted) copy and OIIO's conversion to
+            # the file's pixel type hold one band at a time, not a whole frame
+            band = max(1, _WRITE_BAND_PIXELS // max(1, self.width))
+            for r in range(0, rows, band):
+                n = min(band, rows - r)
+                block = self._encoder.encode(pixels[r:r + n], space)
+                y0 = self._origin_y + self._row
+                if not _write_block(self._out, y0, y0 + n, block):
+                    raise ImageIOError(f"{self.path}: cannot write pixels: "
+                                       f"{_oiio_error(self._out)}")
+                self._row += n
         except BaseException:
             self.abort()
             raise
@@ -1151,6 +1165,10 @@ def _strip_values(strip, data_space):
         return strip.pixels, strip.colorspace, strip.channels
     values = np.asarray(strip.values, np.float32)[..., None]
     return values, data_space, None
+
+
+#: Pixels in one band of :meth:`StripWriter.write` (12 MiB of float32 RGB).
+_WRITE_BAND_PIXELS = 1 << 20
 
 
 def write_image(image, path, ctx, colorspace=None, bit_depth=None, compression=None,

@@ -48,10 +48,17 @@ def value_nbytes(value) -> int:
 
 
 class MemoryCache:
-    """A least-recently-used map of content key → node outputs, bounded in bytes."""
+    """A least-recently-used map of content key → node outputs, bounded in bytes.
 
-    def __init__(self, max_bytes: int = 1 << 30):
+    Outputs larger than ``max_item_bytes`` are not kept: a whole-frame image held here would
+    outlive its last consumer in the render (which the executor frees) and count in the peak
+    memory of every large graph; re-rendering recomputes it. The default keeps a 2K float32
+    frame (25 MiB) and structures, not a UHD one (95 MiB).
+    """
+
+    def __init__(self, max_bytes: int = 1 << 30, max_item_bytes: int = 64 << 20):
         self.max_bytes = max_bytes
+        self.max_item_bytes = max_item_bytes
         self._items: OrderedDict = OrderedDict()
         self._sizes: dict = {}
 
@@ -63,7 +70,7 @@ class MemoryCache:
 
     def put(self, key, outputs: dict) -> None:
         size = sum(value_nbytes(v) for v in outputs.values())
-        if size > self.max_bytes:
+        if size > min(self.max_bytes, self.max_item_bytes):
             return
         self._items[key] = outputs
         self._sizes[key] = size

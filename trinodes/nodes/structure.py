@@ -48,9 +48,14 @@ def mode_issues(params: dict, where: str) -> list:
 
 
 def linear_rgb(image, ctx) -> np.ndarray:
-    """Unpremultiplied colour of ``image`` in the working space, ``(H, W, 3)`` float32."""
+    """Unpremultiplied colour of ``image`` in the working space, ``(H, W, 3)`` float32.
+
+    A view of the image's own pixels when they already are that (images are never changed in
+    place, and no caller writes to it): a whole frame is not copied to be read."""
     rgb = image.rgb if image.alpha is None else unpremultiply(image.rgb, image.alpha)
-    return ctx.color.convert(np.array(rgb), image.colorspace, ctx.color.working_space)
+    if ctx.color.same_space(image.colorspace, ctx.color.working_space):
+        return rgb
+    return ctx.color.apply(ctx.color.processor(image.colorspace, ctx.color.working_space), rgb)
 
 
 def check_structure_space(structure, ctx):
