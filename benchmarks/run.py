@@ -38,6 +38,13 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
 9. every process start: a fresh process that imports the method modules and fits a 451x300
    crop of the demo photograph (warm cache), beyond the bare ``import numpy, PyOpenColorIO, OpenImageIO``; and no
    ``scipy.signal`` imported by it.
+10. ``trinodes render`` of a 451x300 PNG (fit k=5, edit, recolor, gamut, write PNG) in a fresh
+    process, warm cache: <= 1.5 s wall, of which <= 0.3 s before the first pixel is read beyond
+    the bare ``import numpy, PyOpenColorIO, OpenImageIO``.
+11. the 4K half EXR chain (read, fit k=3, recolor, structural_filter 0.5, gamut_reproject, write
+    half): peak RSS <= 3 float32 UHD frames above the same graph on a 64x64 image.
+12. that chain end to end (fit included, fresh process) <= 1.3 x ``oiiotool`` applying one 33^3
+    ``.cube`` to the same file (``--ociofiletransform``, ``-d half``), alternating.
 """
 
 from __future__ import annotations
@@ -414,19 +421,21 @@ _PEAK_RSS = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:])
              "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(r.returncode)")
 
 
-def write_half_exr(path, photo, size, rows=512):
-    """A ``size x size`` half EXR of the tiled photograph, written in strips (little memory)."""
+def write_half_exr(path, photo, size, rows=512, height=None):
+    """A ``size x size`` (or ``size x height``) half EXR of the tiled photograph, written in
+    strips (little memory)."""
     import OpenImageIO as oiio
 
+    height = height or size
     out = oiio.ImageOutput.create(path)
-    spec = oiio.ImageSpec(size, size, 3, oiio.HALF)
+    spec = oiio.ImageSpec(size, height, 3, oiio.HALF)
     spec.attribute("compression", "zip")
     spec.attribute("oiio:ColorSpace", "ACEScg")
     if not out.open(path, spec):
         raise SystemExit(oiio.geterror())
-    band = tiled(photo, size, min(rows, size))
-    for y in range(0, size, rows):
-        n = min(rows, size - y)
+    band = tiled(photo, size, min(rows, height))
+    for y in range(0, height, rows):
+        n = min(rows, height - y)
         out.write_scanlines(y, y + n, 0, band[:n].astype(np.float16))
     out.close()
 
@@ -543,9 +552,170 @@ def target_9(ctx):
                 note=f"scipy.signal imported: {'yes' if scipy_signal else 'no'}")]
 
 
+def small_render_graph(src, dst):
+    """The small render of target 10: fit k=5, edit, recolor, gamut, write PNG."""
+    from trinodes.engine.graph import Graph
+
+    srgb = "sRGB Encoded Rec.709 (sRGB)"
+    g = Graph(color={"working_space": "ACEScg"})
+    g.add("src", "read", path=src, colorspace=srgb)
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k=5)
+    g.add("edit", "edit_structure", inputs={"structure": "fit"},
+          edits=[{"triangle": 0, "rotate_deg": -40}])
+    g.add("rec", "recolor", inputs={"image": "src", "source": "fit", "target": "edit"})
+    g.add("gam", "gamut_reproject", inputs={"image": "rec"})
+    g.add("out", "write", inputs={"image": "gam"}, path=dst, colorspace=srgb)
+    return g
+
+
+#: A fresh process: the bare import, then ``trinodes render`` (``argv[1:]``) through the CLI's
+#: ``main``, noting when the first pixel is read; prints bare, start-to-first-pixel and total.
+_RENDER_START = """
+import sys, time
+t0 = time.perf_counter()
+import numpy, PyOpenColorIO, OpenImageIO
+t1 = time.perf_counter()
+from trinodes.color import io
+first = []
+read_all = io.StripReader.read_all
+def timed(self):
+    global numba_then
+    if not first:
+        numba_then = "numba" in sys.modules
+    first.append(time.perf_counter())
+    return read_all(self)
+io.StripReader.read_all = timed
+from trinodes.cli import main
+status = main(sys.argv[1:])
+t2 = time.perf_counter()
+print(t1 - t0, first[0] - t1, t2 - t0, int(numba_then))
+sys.exit(status)
+"""
+
+#: The fixed start of a process that renders with kernels: the CLI's imports and numba loaded with
+#: one cached kernel run (what no graph can go below).
+_KERNEL_START = """
+import numpy
+import trinodes.cli
+from trinodes.method.gamut import gamut_reproject
+gamut_reproject(numpy.zeros((1, 1, 3), numpy.float32))
+"""
+
+
+def start_floor(env, runs=3) -> float:
+    """Best wall time of :data:`_KERNEL_START` in a fresh process (warm numba cache)."""
+    cmd = [sys.executable, "-c", _KERNEL_START]
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    return min(_timed_run(cmd, env) for _ in range(runs))
+
+
+def target_10(ctx):
+    """Every process start: ``trinodes render`` of a 451x300 PNG in a fresh process."""
+    folder = ctx.folder
+    graph = os.path.join(folder, "small.json")
+    small_render_graph(os.path.join(ROOT, "tests", "data", "chelsea.png"),
+                       os.path.join(folder, "small-out.png")).save(graph)
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cli = [sys.executable, "-m", "trinodes.cli", "render", graph, "--quiet"]
+    start = [sys.executable, "-c", _RENDER_START, "render", graph, "--quiet"]
+    subprocess.run(cli, check=True, capture_output=True, env=env)        # warm numba's cache
+    walls, starts = [], []
+    for _ in range(max(3, ctx.repeat)):
+        walls.append(_timed_run(cli, env))
+        out = subprocess.run(start, check=True, capture_output=True, env=env,
+                             text=True).stdout.split()
+        starts.append((float(out[0]), float(out[1]), int(out[3])))
+    bare, before, numba_then = min(starts, key=lambda r: r[1])
+    floor = start_floor(env)
+    return [row(10, "trinodes render 451x300 PNG, fresh process, wall", min(walls), 1.5,
+                "1.5 s budget", 1.0, note="fit k=5, edit, recolor, gamut, write PNG; warm cache"),
+            row(10, "  of which before the first pixel, beyond bare import", before, 0.3,
+                "0.3 s budget", 1.0, note=f"bare import numpy, PyOpenColorIO, OpenImageIO "
+                                          f"{bare:.2f} s; numba imported by then: "
+                                          f"{'yes' if numba_then else 'no'}"),
+            row(10, "floor (info): CLI imports + numba + one cached kernel", floor, 1.5,
+                "1.5 s budget", np.inf, note="a fresh process, no graph")]
+
+
+def chain_graph(src, dst):
+    """The 4K chain of targets 11 and 12: read, fit k=3, recolor, filter 0.5, gamut, write half."""
+    from trinodes.engine.graph import Graph
+
+    g = Graph(color={"working_space": "ACEScg"})
+    g.add("src", "read", path=src, colorspace="ACEScg")
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k=3)
+    g.add("edit", "edit_structure", inputs={"structure": "fit"},
+          edits=[{"triangle": 0, "rotate_deg": -15}])
+    g.add("rec", "recolor", inputs={"image": "src", "source": "fit", "target": "edit"})
+    g.add("filt", "structural_filter", inputs={"image": "rec", "structure": "edit"}, factor=0.5)
+    g.add("gam", "gamut_reproject", inputs={"image": "filt"})
+    g.add("out", "write", inputs={"image": "gam"}, path=dst, bit_depth="half")
+    return g
+
+
+def _chain_files(ctx, name, width, height):
+    src = os.path.join(ctx.folder, f"{name}.exr")
+    if not os.path.exists(src):
+        write_half_exr(src, ctx.photo, width, height=height)
+    graph = os.path.join(ctx.folder, f"{name}.json")
+    chain_graph(src, os.path.join(ctx.folder, f"{name}-out.exr")).save(graph)
+    return src, graph
+
+
+def _peak_rss(cmd, env) -> int:
+    proc = subprocess.run([sys.executable, "-c", _PEAK_RSS, *cmd], env=env, cwd=ROOT,
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+    return int(proc.stdout.split()[-1]) * 1024
+
+
+def target_11(ctx):
+    """Memory of whole-frame graphs: the 4K chain's peak RSS above the same graph on 64x64."""
+    env = dict(os.environ, TRINODES_THREADS=str(ctx.threads))
+    _, tiny = _chain_files(ctx, "chain-tiny", 64, 64)
+    _, uhd = _chain_files(ctx, "chain-uhd", *UHD)
+    render = [sys.executable, "-m", "trinodes.cli", "render"]
+    _peak_rss(render + [uhd, "--quiet"], env)                      # warm numba's cache
+    base = min(_peak_rss(render + [tiny, "--quiet"], env) for _ in range(2))
+    peak = min(_peak_rss(render + [uhd, "--quiet"], env) for _ in range(2))
+    frame = UHD[0] * UHD[1] * 3 * 4
+    mib = 1024 * 1024
+    return [row(11, "4K half EXR chain: peak RSS above the 64x64 graph", (peak - base) / mib,
+                frame / mib, "float32 UHD frame (94.9 MiB)", 3.0, unit="MiB",
+                note=f"peak {peak / mib:.0f} MiB, 64x64 graph {base / mib:.0f} MiB")]
+
+
+def target_12(ctx):
+    """End to end: the 4K chain (fit included) vs oiiotool applying one 33^3 .cube, alternating."""
+    env = dict(os.environ, TRINODES_THREADS=str(ctx.threads))
+    src, uhd = _chain_files(ctx, "chain-uhd", *UHD)
+    cube = os.path.join(ctx.folder, "look.cube")
+    g = np.linspace(0.0, 1.0, 33)
+    with open(cube, "w") as fh:      # red fastest, as .cube files are
+        fh.write("LUT_3D_SIZE 33\n")
+        fh.writelines(f"{r ** 0.9:.6f} {0.05 + 0.9 * gg:.6f} {b ** 1.1:.6f}\n"
+                      for b in g for gg in g for r in g)
+    oiiotool = os.path.join(os.path.dirname(sys.executable), "oiiotool")
+    lut = [oiiotool, src, "--ociofiletransform", cube, "-d", "half", "-o",
+           os.path.join(ctx.folder, "oiiotool-out.exr")]
+    render = [sys.executable, "-m", "trinodes.cli", "render", uhd, "--quiet"]
+    subprocess.run(render, check=True, capture_output=True, env=env)  # warm numba's cache
+    ours, theirs = [], []
+    for _ in range(max(3, ctx.repeat // 2)):
+        theirs.append(_timed_run(lut, env))
+        ours.append(_timed_run(render, env))
+    floor = start_floor(env)
+    return [row(12, "4K half EXR chain, fresh process, vs oiiotool 33^3 .cube", min(ours),
+                min(theirs), "oiiotool --ociofiletransform (33^3) -d half", 1.3,
+                note="read, fit k=3, recolor, filter 0.5, gamut, write half; alternating"),
+            row(12, "floor (info): CLI imports + numba + one cached kernel", floor, min(theirs),
+                "oiiotool, as above", np.inf, note="what any trinodes process starts with")]
+
+
 #: Target number -> function ``(ctx) -> [rows]``, run in this order.
 TARGETS = {1: target_1_2, 3: target_3, 4: target_4, 6: target_6, 7: target_7, 8: target_8,
-           9: target_9, 5: target_5}
+           9: target_9, 10: target_10, 11: target_11, 12: target_12, 5: target_5}
 
 
 # -- preview accuracy and bake round trip ----------------------------------------------------------
