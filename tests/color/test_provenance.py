@@ -141,7 +141,7 @@ def test_cli_reports_disagreeing_tags_once_as_a_trinodes_warning(tmp_path, capsy
     graph.write_text(json.dumps({"trinodes_graph": 1, "nodes": {
         "src": {"op": "read", "params": {"path": "in.png"}},
         "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "out.exr"}}}}))
-    assert main(["render", str(graph), "--quiet"]) == 0
+    assert main(["render", str(graph), "--log-level", "warning"]) == 0  # --quiet: errors only
     err = capsys.readouterr().err.splitlines()
     assert err == [f"warning: /nodes/src: {tmp_path / 'in.png'}: trinodes:ColorSpace 'ACEScct' "
                    "and oiio:ColorSpace 'srgb_rec709_scene' disagree; using trinodes:ColorSpace "
