@@ -36,8 +36,8 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
 8. first run: ``trinodes demo`` with an empty numba cache, end to end in a fresh process: <= 30 s
    (the same demo with the cache warm is printed beside it).
 9. every process start: a fresh process that imports the method modules and fits a 451x300
-   crop of the demo photograph (warm cache), beyond the bare ``import numpy, PyOpenColorIO, OpenImageIO``; and no
-   ``scipy.signal`` imported by it.
+   crop of the demo photograph (warm cache), beyond the bare
+   ``import numpy, PyOpenColorIO, OpenImageIO``; and no ``scipy.signal`` imported by it.
 10. ``trinodes render`` of a 451x300 PNG (fit k=5, edit, recolor, gamut, write PNG) in a fresh
     process, warm cache: <= 1.5 s wall, of which <= 0.3 s before the first pixel is read beyond
     the bare ``import numpy, PyOpenColorIO, OpenImageIO``.
@@ -63,9 +63,7 @@ import tempfile
 import time
 
 import numpy as np
-
-from frames import (PHOTO, ROOT, UHD, photo_linear, reference_lut,  # noqa: E402
-                    reference_lut_transform, tiled)
+from frames import PHOTO, ROOT, UHD, photo_linear, reference_lut, reference_lut_transform, tiled  # noqa: E402
 
 PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
           "starry_night.jpg")
@@ -121,8 +119,7 @@ def reference_fn(frame):
 
 def register_frame_node():
     from trinodes.color.image import Image
-    from trinodes.engine import Node, Output, String, register
-    from trinodes.engine import registry
+    from trinodes.engine import Node, Output, String, register, registry
 
     if "bench_frame" in registry.ops():
         return
@@ -833,7 +830,8 @@ def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
-            cpu = next(l.split(":", 1)[1].strip() for l in fh if l.startswith("model name"))
+            cpu = next(line.split(":", 1)[1].strip() for line in fh
+                       if line.startswith("model name"))
     except (OSError, StopIteration):
         pass
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -845,8 +843,10 @@ def print_rows(rows):
     print(f"{'target':<7}{'what':<52}{'measured':>12}{'reference':>12}{'ratio':>8}{'limit':>7}  "
           f"result")
     for r in rows:
-        fmt = (lambda v: f"{v:9.1f} {r['unit']}") if r["unit"] == "MiB" else \
-              (lambda v: f"{v:9.3f} {r['unit']}")
+        digits = 1 if r["unit"] == "MiB" else 3
+
+        def fmt(v, digits=digits, unit=r["unit"]):
+            return f"{v:9.{digits}f} {unit}"
         limit = "-" if not np.isfinite(r["limit"]) else f"{r['limit']:g}"
         result = "info" if not np.isfinite(r["limit"]) else ("PASS" if r["passed"] else "FAIL")
         print(f"{r['target']:<7}{r['what']:<52}{fmt(r['measured']):>12}"

@@ -82,13 +82,12 @@ import OpenImageIO as oiio
 
 from trinodes.color import tags
 from trinodes.color.apply import apply_processor
-from trinodes.files import temp_name
 from trinodes.color.config import PINNED_CONFIG, ColorContext, resolve_config
 from trinodes.color.image import Image, Mask, Origin
 from trinodes.color.integrity import truncation
-from trinodes.color.nonfinite import (POLICIES, fix_nonfinite, has_nonfinite, keep_nonfinite,
-                                      nonfinite_pixels)
+from trinodes.color.nonfinite import POLICIES, fix_nonfinite, has_nonfinite, keep_nonfinite, nonfinite_pixels
 from trinodes.errors import ColorError, ImageIOError
+from trinodes.files import temp_name
 
 __all__ = [
     "FileFormat",
@@ -571,7 +570,7 @@ class StripReader:
         self.origin = Origin(os.path.abspath(self.path), self._subimage, parts,
                              self.source_colorspace,
                              {name: types[i] for name, i in zip(self.channels,
-                                                                self._decoder.layout.source)},
+                                                                self._decoder.layout.source, strict=False)},
                              spec.get_string_attribute("oiio:subimagename", ""))
 
     @property

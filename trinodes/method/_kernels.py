@@ -29,8 +29,9 @@ import numpy as np
 
 from trinodes.progress import compiling_notice
 
-__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels", "frame_consts", "const_tuple", "n_chunks", "block_kernel",
-           "fast_atan2", "fast_sincos", "frame_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
+__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels",
+           "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
+           "frame_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 

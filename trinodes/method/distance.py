@@ -35,10 +35,9 @@ number of points, added in chunk order.
 from __future__ import annotations
 
 import numpy as np
-from trinodes.method._kernels import njit, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
-from trinodes.method._kernels import JIT_EXACT
+from trinodes.method._kernels import JIT_EXACT, njit, prange  # numba loads when a kernel first runs
 from trinodes.method.frame import Frame
 
 __all__ = ["triangle_distance", "nearest_triangle", "structure_params", "assign_accumulate"]

@@ -37,9 +37,9 @@ with the exact 3-D :func:`trinodes.method.distance.triangle_distance` to about 1
   triangle, ``d^2 = (h - clamp(h))^2 + (X^2 + Y^2)`` (``X, Y`` the colour's coordinates across
   the axis, ``clamp`` to the triangle's axis extent, ``[0, L]`` unless its vertex is on the axis),
   so equal distances are equal floats (and a colour on the axis to float32 precision, a grey,
-  is taken as exactly on it, so it ties with every triangle). No tolerance band: a colour on one triangle (``d = 0``)
-  is never given to a nearer-indexed neighbour. Colours whose two smallest distances differ by a
-  few rounding errors only (about 1e-7 ``|c - b|^2`` in float32) may go either way; there both
+  is taken as exactly on it, so it ties with every triangle). No tolerance band: a colour on one
+  triangle (``d = 0``) is never given to a nearer-indexed neighbour. Colours whose two smallest
+  distances differ by a few rounding errors only (about 1e-7 ``|c - b|^2`` in float32) may go either way; there both
   choices are right to that precision. The reference applies the same canonical distance to the
   exact 3-D distances (:func:`nearest_index_reference`).
 - ``soft``: float64 (the weights ``exp(-d^2/sigma^2)`` amplify errors in ``d^2`` by
@@ -56,13 +56,23 @@ import math
 import numbers
 
 import numpy as np
-from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
+from trinodes.method._kernels import (
+    BLOCK,
+    F0,
+    F1,
+    F32,
+    JIT,
+    as_pixels,
+    block_kernel,
+    const_tuple,
+    frame_consts,
+    frame_coords,
+    njit,  # numba loads when a kernel first runs
+)
 from trinodes.method.distance import triangle_distance
 from trinodes.method.frame import AXIS_EPS
-from trinodes.method._kernels import (BLOCK, F32, JIT, F0, F1, as_pixels, block_kernel,
-                                      const_tuple, frame_consts, frame_coords)
 
 __all__ = [
     "structural_filter",
@@ -503,7 +513,7 @@ def nearest_index_reference(points, structure) -> np.ndarray:
     arr = np.asarray(points, dtype=np.float64)
     c = arr.reshape(-1, 3)
     d, P = zip(*(triangle_distance(c, structure.black, structure.white, t)
-                 for t in structure.vertices))
+                 for t in structure.vertices), strict=False)
     return _ref_index(c, np.stack(P), np.stack(d), structure).reshape(arr.shape[:-1])
 
 
@@ -631,6 +641,6 @@ def structural_filter_reference(rgb, structure, factor=1.0, mode="nearest",
     arr = np.asarray(rgb, dtype=np.float64)
     c = arr.reshape(-1, 3)
     d, P = zip(*(triangle_distance(c, structure.black, structure.white, t)
-                 for t in structure.vertices))
+                 for t in structure.vertices), strict=False)
     out = _REFERENCE_MODES[mode](c, np.stack(P), np.stack(d), f, s, structure)
     return out.reshape(arr.shape)

@@ -39,10 +39,18 @@ Guarantees and policy
 from __future__ import annotations
 
 import numpy as np
-from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
+from trinodes.method._kernels import (
+    BLOCK,
+    F0,
+    F1,
+    F32,
+    JIT,
+    as_pixels,
+    block_kernel,
+    njit,  # numba loads when a kernel first runs
+)
 from trinodes.method.frame import Frame
-from trinodes.method._kernels import BLOCK, F0, F1, F32, JIT, as_pixels, block_kernel
 
 __all__ = [
     "gamut_reproject",

@@ -26,11 +26,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from trinodes.method._kernels import njit, num_threads, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
-from trinodes.method._kernels import (BLOCK, F0, F1, F32, JIT, JIT_EXACT, TWO_PI, const_tuple,
-                                      frame_consts, frame_coords)
+from trinodes.method._kernels import (  # numba loads when a kernel first runs
+    BLOCK,
+    F0,
+    F1,
+    F32,
+    JIT,
+    JIT_EXACT,
+    TWO_PI,
+    const_tuple,
+    frame_consts,
+    frame_coords,
+    njit,
+    num_threads,
+    prange,
+)
 from trinodes.method.frame import Frame
 
 __all__ = ["color_histogram", "PooledHistogram", "Cloud", "DEFAULT_BINS", "MAX_POOLED_POINTS"]
@@ -409,5 +421,5 @@ class PooledHistogram:
         if all(w is None for w in self.weights):
             return points, None, self.min_chroma
         weights = np.concatenate([np.ones(len(p), np.float32) if w is None else w
-                                  for p, w in zip(self.points, self.weights)])
+                                  for p, w in zip(self.points, self.weights, strict=False)])
         return points, weights, (0.0 if self.binned else self.min_chroma)

@@ -35,12 +35,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
+from trinodes.method._kernels import (
+    F1,
+    F32,
+    JIT,
+    TWO_PI,
+    as_pixels,
+    block_kernel,
+    const_tuple,
+    fast_atan2,
+    frame_consts,
+    frame_coords,
+    njit,  # numba loads when a kernel first runs
+)
 from trinodes.method.edit import resolve_triangle
 from trinodes.method.filter import nearest_index, nearest_index_reference
-from trinodes.method._kernels import (F32, JIT, TWO_PI, F1, as_pixels, block_kernel,
-                                      const_tuple, fast_atan2, frame_consts, frame_coords)
 from trinodes.method.recolor import KMAX, bracket
 
 __all__ = ["structure_layers", "all_layers", "structure_layers_reference", "LAYER_MODES"]

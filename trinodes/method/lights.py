@@ -75,9 +75,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from trinodes.method._kernels import njit, prange  # numba loads when a kernel first runs
 
 from trinodes.errors import Issue, ValidationError
+from trinodes.method._kernels import njit, prange  # numba loads when a kernel first runs
 from trinodes.method.structure import jsonable
 
 __all__ = [
@@ -207,7 +207,7 @@ class Lights:
     >>> Lights([[1.0, 0.0, 0.5]])
     Traceback (most recent call last):
     ...
-    trinodes.errors.ValidationError: lights[0][1]: component must be > 0 (got 0): a light has some of every primary
+    trinodes.errors.ValidationError: lights[0][1]: component must be > 0 (got 0): ...
     """
 
     colors: np.ndarray
@@ -986,7 +986,7 @@ def _estimate_lights(image, count, lw, smoothness, p):
     else:
         colors = np.ones((1, 3)) / lw.sum()
     source, iterations = "grey_world", 0
-    for iterations in range(1, p["iterations"] + 1):
+    for iterations in range(1, p["iterations"] + 1):  # noqa: B007 (the count is reported)
         materials = _find_materials(pix, colors, p)
         est = _weights_image(pix, colors, materials, smoothness / step, p)
         new = colors

@@ -59,11 +59,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from trinodes.method._kernels import njit  # numba loads when a kernel first runs
 
 from trinodes.errors import StructureError
-from trinodes.method._kernels import (F32, JIT, TWO_PI, as_pixels, block_kernel, const_tuple,
-                                      fast_atan2, fast_sincos, frame_consts, frame_coords)
+from trinodes.method._kernels import (
+    F32,
+    JIT,
+    TWO_PI,
+    as_pixels,
+    block_kernel,
+    const_tuple,
+    fast_atan2,
+    fast_sincos,
+    frame_consts,
+    frame_coords,
+    njit,  # numba loads when a kernel first runs
+)
 from trinodes.method.frame import AXIS_EPS
 
 __all__ = [

@@ -18,8 +18,26 @@ from __future__ import annotations
 import numpy as np
 
 from ..color.nonfinite import keep_nonfinite
-from ..engine import (IMAGE, MASK, REQUIRED, Bool, Choice, ColorNode, ColorSpace, FilePath, Float,
-                      FloatOrList, Input, Int, JSONValue, Node, Output, String, Vector, register)
+from ..engine import (
+    IMAGE,
+    MASK,
+    REQUIRED,
+    Bool,
+    Choice,
+    ColorNode,
+    ColorSpace,
+    FilePath,
+    Float,
+    FloatOrList,
+    Input,
+    Int,
+    JSONValue,
+    Node,
+    Output,
+    String,
+    Vector,
+    register,
+)
 from ..engine.pixels import mask_weight, unpremultiply
 from ..errors import Issue, StructureError
 from ..files import file_identity
