@@ -40,8 +40,8 @@ with the exact 3-D :func:`trinodes.method.distance.triangle_distance` to about 1
   is taken as exactly on it, so it ties with every triangle). No tolerance band: a colour on one
   triangle (``d = 0``) is never given to a nearer-indexed neighbour. Colours whose two smallest
   distances differ by a few rounding errors only (about 1e-7 ``|c - b|^2`` in float32) may go
-  either way; there both choices are right to that precision. The reference applies the same canonical distance to the
-  exact 3-D distances (:func:`nearest_index_reference`).
+  either way; there both choices are right to that precision. The reference applies the same
+  canonical distance to the exact 3-D distances (:func:`nearest_index_reference`).
 - ``soft``: float64 (the weights ``exp(-d^2/sigma^2)`` amplify errors in ``d^2`` by
   ``1/sigma^2``), weights normalised online, scalar (``exp`` is a libm call).
 
