@@ -8,11 +8,17 @@ import sys
 import httpx
 
 
+def _default_sigint():
+    # a test run started in the background (CI, nohup) ignores SIGINT, and a child inherits that;
+    # the editor is tested as started from a terminal, where Ctrl-C reaches it
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args, cwd):
     env = dict(os.environ)
     return subprocess.Popen([sys.executable, "-m", "trinodes.cli", "edit", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
-                            env=env)
+                            env=env, preexec_fn=_default_sigint)
 
 
 def test_serves_then_stops_cleanly_on_sigterm_and_ctrl_c(photo_path, tmp_path):
