@@ -590,7 +590,7 @@ class ColorContext:
         if look and file:
             raise ColorError("give a look or a LUT file, not both")
         if look:
-            self._check_looks(look)
+            self.check_looks(look)
             key = ("look", src, dst, str(look), direction)
             return key, lambda: ocio.LookTransform(src=src, dst=dst, looks=str(look),
                                                    direction=direction)
@@ -604,7 +604,9 @@ class ColorContext:
         key = ("space", src, dst, direction)
         return key, lambda: ocio.ColorSpaceTransform(src, dst, direction=direction)
 
-    def _check_looks(self, look):
+    def check_looks(self, look) -> None:
+        """Raise :class:`~trinodes.errors.ColorError` naming a look of ``look`` (OCIO look syntax,
+        ``"+a, -b"``) that the config does not have."""
         known = list(self.config.getLookNames())
         for part in str(look).replace("|", ",").split(","):
             name = part.strip().lstrip("+-")

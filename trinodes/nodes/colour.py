@@ -11,6 +11,7 @@ Public API (ops): ``colorspace``.
 from __future__ import annotations
 
 from ..engine import Choice, ColorNode, ColorSpace, FilePath, String, register
+from ..errors import ColorError, Issue
 
 __all__ = ["ColorSpaceNode"]
 
@@ -29,9 +30,19 @@ class ColorSpaceNode(ColorNode):
         ColorSpace("to", None, optional=True, doc="Target colour space (default: the working space)."),
         ColorSpace("from", None, optional=True, doc="Source colour space (default: the image's tag)."),
         String("look", "", doc="OCIO look(s) to apply, e.g. 'shot_grade' or '+a,-b'."),
-        FilePath("file", None, optional=True, doc="LUT file applied through OCIO after converting."),
+        FilePath("file", None, optional=True, must_exist=True,
+                 doc="LUT file applied through OCIO after converting."),
         Choice("direction", "forward", choices=("forward", "inverse"), doc="Direction of the LUT file."),
     )
+
+    def check(self, params, where, ctx):
+        if not params["look"] or ctx is None or ctx.color is None:
+            return []
+        try:
+            ctx.color.check_looks(params["look"])
+        except ColorError as exc:
+            return [Issue(f"{where}/params/look", str(exc))]
+        return []
 
     def _spaces(self, p, ctx, image_space):
         src = ctx.color.resolve_space(p["from"]) if p["from"] else image_space
