@@ -48,7 +48,9 @@ With ``k=None`` (``k: "auto"`` in a graph, ``trinodes fit`` by default) the numb
 whose prominence is at least 10% of the largest is used (at most 8); :func:`auto_k` gives the
 peaks and their prominences, recorded as ``meta["fit"]["auto_k"]``. On synthetic scenes of 2 to 6
 shaded spheres with hues at least 30° apart, random saturation and value and 2 % noise it finds
-the number of materials in 49 of 50 seeded scenes (``tests/method/test_separation.py``); a
+the number of materials in 46 of the 50 seeded scenes of ``tests/method/test_separation.py``
+(40 px spheres; the misses: one 3-material scene and three 6-material ones, one short), and in
+99 of 100 other seeds with 48 px spheres; a
 forced ``k`` larger than the image's populations splits one of them, which
 :mod:`trinodes.method.separation` detects. The colours nearest in angle to each angle give that
 vertex's ``r`` and ``h`` by :data:`EXTENT_RULE` (pushed out along the ray from black to at
