@@ -1,6 +1,6 @@
 """
-Files: atomic replacement and identity
-======================================
+Files: atomic replacement, identity and JSON reading
+====================================================
 
 Outputs are written to a temporary file beside the target (same extension, so writers that pick a
 format by extension still work) and renamed over it only when complete: a failed render never leaves
@@ -8,16 +8,20 @@ a partial file nor destroys an existing one. A file's *identity* (its size and m
 goes into content keys and cache records, so an edited input is never served from a cache.
 
 Public API: :func:`atomic_path`, :func:`atomic_write_text`, :func:`temp_name`,
-:func:`file_identity`, :func:`stat_identity`.
+:func:`file_identity`, :func:`stat_identity`, :func:`read_json`.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import uuid
 
-__all__ = ["atomic_path", "atomic_write_text", "temp_name", "file_identity", "stat_identity"]
+from .errors import TrinodesError
+
+__all__ = ["atomic_path", "atomic_write_text", "temp_name", "file_identity", "stat_identity",
+           "read_json"]
 
 
 def temp_name(path: str) -> str:
@@ -91,3 +95,27 @@ def stat_identity(path: str):
     except OSError:
         return None
     return [st.st_size, st.st_mtime_ns]
+
+
+def read_json(path, what: str = "file", error=TrinodesError):
+    """The JSON value in file ``path``; a file that does not read, or is not JSON, raises
+    ``error`` (a :class:`~trinodes.errors.TrinodesError` class) with one line naming it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "a.json"
+    >>> _ = target.write_text("[1,")
+    >>> read_json(str(target), "lights file")
+    Traceback (most recent call last):
+    ...
+    trinodes.errors.TrinodesError: ...a.json: not valid JSON: ...
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what}: {exc.strerror}") from None
+    except (ValueError, RecursionError) as exc:
+        raise error(f"{path}: not valid JSON: {exc}") from None

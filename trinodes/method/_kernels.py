@@ -31,7 +31,7 @@ from trinodes.progress import compiling_notice
 
 __all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels",
            "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
-           "frame_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
+           "frame_coords", "point_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -213,6 +213,17 @@ def frame_coords(c0, c1, c2, fs):
     return (dx * F32(fs[3]) + dy * F32(fs[4]) + dz * F32(fs[5]),
             dx * F32(fs[6]) + dy * F32(fs[7]) + dz * F32(fs[8]),
             dx * F32(fs[9]) + dy * F32(fs[10]) + dz * F32(fs[11]), dx, dy, dz)
+
+
+@njit(inline="always", **JIT_EXACT)
+def point_coords(px, n, fp):
+    """float64 coordinates ``(x, y, h)`` of point ``n`` of ``px`` along ``u, v, a`` of the flat
+    float64 frame ``fp`` (black, u, v, a, ...): the exact kernels' (fit, distances) frame."""
+    dx = float(px[n, 0]) - fp[0]
+    dy = float(px[n, 1]) - fp[1]
+    dz = float(px[n, 2]) - fp[2]
+    return (dx * fp[3] + dy * fp[4] + dz * fp[5], dx * fp[6] + dy * fp[7] + dz * fp[8],
+            dx * fp[9] + dy * fp[10] + dz * fp[11])
 
 
 @njit(inline="always", **JIT)

@@ -37,7 +37,12 @@ from __future__ import annotations
 import numpy as np
 
 from trinodes.errors import StructureError
-from trinodes.method._kernels import JIT_EXACT, njit, prange  # numba loads when a kernel first runs
+from trinodes.method._kernels import (  # numba loads when a kernel first runs
+    JIT_EXACT,
+    njit,
+    point_coords,
+    prange,
+)
 from trinodes.method.frame import Frame
 
 __all__ = ["triangle_distance", "nearest_triangle", "structure_params", "assign_accumulate"]
@@ -212,12 +217,7 @@ def _nearest_one(points, n, fp, tp):
     depend on the triangle, so exact ties (colours behind several triangles, below black, above
     white) are equal floats and the strict ``<`` gives the lowest index.
     """
-    dx = float(points[n, 0]) - fp[0]
-    dy = float(points[n, 1]) - fp[1]
-    dz = float(points[n, 2]) - fp[2]
-    x = dx * fp[3] + dy * fp[4] + dz * fp[5]
-    y = dx * fp[6] + dy * fp[7] + dz * fp[8]
-    h = dx * fp[9] + dy * fp[10] + dz * fp[11]
+    x, y, h = point_coords(points, n, fp)
     L = fp[12]
     rr = x * x + y * y
     if rr <= _AXIS_SNAP * (rr + h * h):  # on the axis to float64 precision

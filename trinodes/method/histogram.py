@@ -41,6 +41,7 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
     frame_coords,
     njit,
     num_threads,
+    point_coords,
     prange,
 )
 from trinodes.method.frame import Frame
@@ -69,12 +70,7 @@ _JIT = JIT_EXACT
 @njit(inline="always", **_JIT)
 def _cylinder(px, n, fp):
     """``(x, y, r, h)`` of pixel ``n`` in the frame ``fp`` (``x, y`` along ``u, v``)."""
-    dx = float(px[n, 0]) - fp[0]
-    dy = float(px[n, 1]) - fp[1]
-    dz = float(px[n, 2]) - fp[2]
-    x = dx * fp[3] + dy * fp[4] + dz * fp[5]
-    y = dx * fp[6] + dy * fp[7] + dz * fp[8]
-    h = dx * fp[9] + dy * fp[10] + dz * fp[11]
+    x, y, h = point_coords(px, n, fp)
     return x, y, np.sqrt(x * x + y * y), h
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from trinodes.errors import Issue, StructureError
 from trinodes.method.frame import AXIS_EPS, Frame
 
-from ..files import atomic_write_text
+from ..files import atomic_write_text, read_json
 
 __all__ = ["Structure", "STRUCTURE_VERSION", "MIN_SEPARATION_DEG", "jsonable"]
 
@@ -513,14 +513,7 @@ class Structure:
         1
         """
         path = os.fspath(path)
-        try:
-            with open(path, encoding="utf-8") as fh:
-                d = json.load(fh)
-        except OSError as exc:
-            raise StructureError(f"{path}: cannot read structure file: {exc.strerror}") from None
-        except (ValueError, RecursionError) as exc:
-            raise StructureError(f"{path}: not valid JSON: {exc}") from None
-        return cls.from_dict(d, source=path)
+        return cls.from_dict(read_json(path, "structure file", StructureError), source=path)
 
     # ---- comparison -----------------------------------------------------------------------
 

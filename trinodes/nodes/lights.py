@@ -47,7 +47,7 @@ from ..engine import (
 from ..engine.node import MASK_PARAMS
 from ..engine.pixels import premultiply, unpremultiply
 from ..errors import Issue, NodeError, TrinodesError, ValidationError
-from ..files import atomic_write_text, file_identity
+from ..files import atomic_write_text, file_identity, read_json
 from ..method.lights import Lights, balance, fit_illuminants, relight
 from .kinds import LIGHTS
 from .point import luma_weights
@@ -338,11 +338,4 @@ def save_lights(lights: Lights, path) -> None:
 def load_lights(path, luminance_weights) -> Lights:
     """Read and validate a lights file; every problem is reported, each with its field."""
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            d = json.load(fh)
-    except OSError as exc:
-        raise TrinodesError(f"{path}: cannot read lights file: {exc.strerror}") from None
-    except (ValueError, RecursionError) as exc:
-        raise TrinodesError(f"{path}: not valid JSON: {exc}") from None
-    return Lights.from_dict(d, luminance_weights, source=path)
+    return Lights.from_dict(read_json(path, "lights file"), luminance_weights, source=path)
