@@ -21,8 +21,6 @@ ALLOWED = {
     "nodes": {"ground", "color", "method", "engine", "nodes"},
     "top": {"ground", "color", "method", "engine", "nodes", "top"},
 }
-#: (importer, imported) allowed across the layers for now, and why
-EXCEPTIONS: dict = {}
 #: modules a function may import (numba compiles on import of the kernel modules; dask is an
 #: optional extra), and the façade's lazy attributes
 FUNCTION_LEVEL = {"trinodes.method.fit", "trinodes.method.recolor", "trinodes.method.filter",
@@ -100,13 +98,12 @@ def test_the_reader_sees_the_imports():
 def test_no_import_goes_across_or_up_the_layers():
     wrong = [f"{a}:{line} imports {b} ({layer(a)} -> {layer(b)})"
              for a, b, line, *_ in IMPORTS
-             if layer(a) != "facade" and layer(b) not in ALLOWED[layer(a)]
-             and (a, b) not in EXCEPTIONS]
+             if layer(a) != "facade" and layer(b) not in ALLOWED[layer(a)]]
     assert wrong == []
 
 
 def test_no_import_cycle():
-    graph = nx.DiGraph((a, b) for a, b, *_ in IMPORTS if (a, b) not in EXCEPTIONS)
+    graph = nx.DiGraph((a, b) for a, b, *_ in IMPORTS)
     assert list(nx.simple_cycles(graph)) == []
 
 
@@ -115,15 +112,9 @@ def test_engine_and_method_stand_apart():
         assert {layer(a), layer(b)} != {"engine", "method"}, f"{a}:{line} imports {b}"
 
 
-@pytest.mark.parametrize("reason", sorted(EXCEPTIONS.values()))
-def test_every_exception_is_still_needed(reason):
-    pair = next(p for p, r in EXCEPTIONS.items() if r == reason)
-    assert pair in {(a, b) for a, b, *_ in IMPORTS}, f"{pair} is gone: drop it from EXCEPTIONS"
-
-
 def test_function_level_imports_are_optional_or_heavy_and_say_why():
     wrong = [f"{a}:{line} imports {b} in a function"
              for a, b, line, inner, text in IMPORTS
              if inner and layer(a) != "facade"
-             and (b not in FUNCTION_LEVEL and (a, b) not in EXCEPTIONS or "#" not in text)]
+             and (b not in FUNCTION_LEVEL or "#" not in text)]
     assert wrong == []
