@@ -6,7 +6,6 @@ import ast
 import pathlib
 
 import networkx as nx
-import pytest
 
 import trinodes
 
