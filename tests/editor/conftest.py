@@ -80,3 +80,38 @@ def browser():
         browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
         yield browser
         browser.close()
+
+
+
+#: The two light colours of the ``lights_graph`` (given, so only the weights are estimated).
+GIVEN_LIGHTS = [[1.0, 0.85, 0.6], [0.7, 0.85, 1.0]]
+
+
+@pytest.fixture(scope="module")
+def lights_graph(tmp_path_factory):
+    """A small graph with lights (given, so fast and deterministic): read -> fit_illuminants ->
+    balance -> fit -> edit -> recolor -> relight -> write, on a 96 px wide photograph."""
+    from trinodes.engine.graph import Graph
+
+    image_path = small_copy("starry_night.jpg", tmp_path_factory.mktemp("lights"), 96)
+    g = Graph(path=os.path.join(os.path.dirname(image_path), "lights.trinodes.json"))
+    g.add("src", "read", path=os.path.basename(image_path))
+    g.add("lights", "fit_illuminants", inputs={"image": "src"}, given_lights=GIVEN_LIGHTS)
+    g.add("bal", "balance", inputs={"image": "src", "lights": "lights.lights",
+                                    "weights": "lights.weights"})
+    g.add("fit", "fit_structure", inputs={"image": "bal"}, k=2)
+    g.add("edit", "edit_structure", inputs={"structure": "fit"}, edits=[])
+    g.add("rec", "recolor", inputs={"image": "bal", "source": "fit", "target": "edit"})
+    g.add("relit", "relight", inputs={"image": "rec", "lights": "lights.lights",
+                                      "weights": "lights.weights"})
+    g.add("out", "write", inputs={"image": "relit"}, path="lights.edit.exr")
+    return g
+
+
+@pytest.fixture(scope="module")
+def lights_served(lights_graph):
+    from trinodes.editor.session import EditSession
+
+    served = Served(EditSession(lights_graph.copy()))
+    yield served
+    served.stop()

@@ -176,3 +176,39 @@ def test_requests_stay_on_the_machine(page, served):
     assert page.requests and not page.errors, page.errors
     local = ("http://127.0.0.1:", "ws://127.0.0.1:", "data:")
     assert all(u.startswith(local) for u in page.requests), page.requests
+
+
+def test_no_lights_panel_without_lights(page):
+    assert page.evaluate("window.trinodes.state()")["lights"] is None
+    assert page.get_by_test_id("light-swatch").count() == 0
+    assert page.get_by_test_id("lights").is_hidden()
+
+
+def test_lights_panel(browser, lights_served):
+    session = lights_served.session
+    k = session.lights.k
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(lights_served.url)
+        page.wait_for_function("(k) => document.querySelectorAll("
+                               "'[data-testid=light-swatch]').length === k", arg=k, timeout=30_000)
+        assert page.get_by_test_id("lights").is_visible()
+        lights = page.evaluate("window.trinodes.state()")["lights"]
+        assert np.allclose(lights, session.light_rgb(), atol=1e-9) and len(lights) == k
+        # each swatch: the light's display colour as the session gives it
+        page.wait_for_function("() => [...document.querySelectorAll('[data-testid=light-swatch]')]"
+                               ".every((s) => s.style.background !== 'rgb(255, 255, 255)')")
+        shown = page.evaluate("[...document.querySelectorAll('[data-testid=light-swatch]')]"
+                              ".map((s) => getComputedStyle(s).backgroundColor)")
+        assert shown == [f"rgb({r}, {g}, {b})" for r, g, b in session.light_colors().tolist()]
+        # the thumbnail: the first light's weight as grey, as the session gives it
+        grey = page.evaluate("""() => { const c = document.getElementById('weights');
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            return Array.from(d.filter((_, i) => i % 4 === 0)); }""")
+        thumb = session.weights_thumbnail()
+        assert np.array_equal(np.array(grey, np.uint8).reshape(thumb.shape), thumb)
+        assert not errors, errors
+    finally:
+        page.close()

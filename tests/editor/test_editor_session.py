@@ -164,3 +164,29 @@ def test_save_elsewhere_rebases_paths(photo_path, tmp_path):
 def test_export_look(session, tmp_path):
     path = session.export_look(str(tmp_path / "look.clf"))
     assert os.path.getsize(path) > 1000
+
+
+def test_lights_of_a_graph_with_them(lights_graph):
+    from trinodes.nodes.point import luma_weights
+
+    given = np.array(lights_graph.nodes["lights"].params["given_lights"])
+    s = EditSession(lights_graph.copy(), proxy_size=64)
+    try:
+        lights = s.state_dict()["lights"]
+        assert len(lights) == 2
+        expected = given / (given @ luma_weights(s.color))[:, None]   # unit luminance
+        assert np.allclose(lights, expected, atol=1e-5)
+        swatches = s.light_colors()
+        assert swatches.shape == (2, 3) and swatches.dtype == np.uint8
+        assert swatches[0, 0] > swatches[0, 2] and swatches[1, 2] > swatches[1, 0]  # warm, cool
+        thumb = s.weights_thumbnail()
+        h, w = s.source.pixels.shape[:2]
+        assert thumb.dtype == np.uint8 and thumb.shape == (h, w)   # under WEIGHTS_SIZE: as is
+        assert thumb.max() > thumb.min()                             # both lights have a share
+    finally:
+        s.close()
+
+
+def test_no_lights_without_fit_illuminants(session):
+    assert session.state_dict()["lights"] is None
+    assert session.light_colors() is None and session.weights_thumbnail() is None

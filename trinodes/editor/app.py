@@ -9,7 +9,8 @@ Routes:
 - ``GET /files/PATH``: a file of the folder of the graph being edited (no way out of it: 404);
 - ``GET /api/state``: the state, as ``window.trinodes.state()`` gives it;
 - ``GET /api/image/NAME``: the proxy (``source``) or an exact render the websocket announced,
-  half float RGB;
+  half float RGB; ``weights``: the thumbnail of the lights' first weight, 8-bit grey (graphs with
+  a ``fit_illuminants`` node);
 - ``POST /api/save`` and ``POST /api/export``: write the graph, or the look as ``.clf``;
 - ``WS /ws``: edits in, results out (:mod:`.protocol`).
 
@@ -119,6 +120,7 @@ class Images:
     def __init__(self, keep: int = 32):
         self.keep, self.items = keep, OrderedDict()
         self.source = None             # the proxy, kept for every page
+        self.weights = None            # the lights' weights thumbnail, kept for every page
 
     def put(self, name, data) -> None:
         self.items[name] = data
@@ -127,7 +129,8 @@ class Images:
             self.items.popitem(last=False)
 
     def get(self, name):
-        return self.source if name == "source" else self.items.get(name)
+        fixed = {"source": self.source, "weights": self.weights}
+        return fixed[name] if name in fixed else self.items.get(name)
 
 
 def _allowed_origins(host, port) -> set:
@@ -284,6 +287,12 @@ async def _hello(client) -> None:
         client.images.source = await asyncio.to_thread(_half_bytes, session.proxy_rgb())
     h, w = session.proxy_rgb().shape[:2]
     await client.send({"type": "source", "width": w, "height": h, "url": "/api/image/source"})
+    thumb = session.weights_thumbnail()
+    if thumb is not None:
+        client.images.weights = thumb.tobytes()
+        await client.send({"type": "lights", "lights": session.light_rgb(),
+                           "node": session.lights_node, "width": thumb.shape[1],
+                           "height": thumb.shape[0], "url": "/api/image/weights"})
     await _send_display(client)
 
 
@@ -292,6 +301,7 @@ async def _send_display(client) -> None:
     code = await asyncio.to_thread(session.display_shader)
     points, colors = await asyncio.to_thread(session.cloud)
     vertices = session.state_dict()["structure"]["vertices"]
+    lights = await asyncio.to_thread(session.light_colors)
     urls = {}
     for part, data in (("shader", code.payload), ("points", points.astype("<f4").tobytes()),
                        ("colors", colors.tobytes())):
@@ -300,7 +310,8 @@ async def _send_display(client) -> None:
         urls[part] = f"/api/image/{name}"
     await client.send({"type": "display", "display": session.display, "view": session.view,
                        "shader": code.header(), "points": len(points), "urls": urls,
-                       "vertex_colors": session.display_colors(vertices).tolist()})
+                       "vertex_colors": session.display_colors(vertices).tolist(),
+                       "light_colors": None if lights is None else lights.tolist()})
 
 
 async def _handle(client, message, received) -> None:

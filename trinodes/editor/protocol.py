@@ -12,7 +12,10 @@ pointer is released or a value was typed: render exactly after the preview),
 ``{"type": "display", "display", "view"}``.
 
 Server to page: ``init`` (the session's info and state), ``source`` and ``exact`` (``url``,
-``width``, ``height``), ``display`` (shader, ``urls`` of its textures and of the cloud),
+``width``, ``height``), ``lights`` (graphs with a ``fit_illuminants`` node, once: the
+``lights`` ``[[r, g, b], ...]``, the ``node`` and the ``url``, ``width``, ``height`` of the
+8-bit grey thumbnail of the first light's weight), ``display`` (shader, ``urls`` of its textures
+and of the cloud, ``light_colors``: the lights' swatches through the view, or null),
 ``lut`` (``seq``, shader and ``url`` of its textures, the edited ``structure`` and its vertices'
 display colours), ``error`` (``seq``, ``message``).
 

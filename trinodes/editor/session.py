@@ -16,8 +16,12 @@ nodes, so each render computes the edited structure and the section, on the prox
   GPU shader generator (:mod:`trinodes.editor.shader`), for the page to apply in WebGL2;
 - :meth:`EditSession.exact_render`: the section rendered exactly on the proxy.
 
+When the graph has a ``fit_illuminants`` node, its ``lights`` and ``weights`` are computed once
+too: :meth:`EditSession.state_dict` gives the light colours and the page shows them, with a
+thumbnail of the first light's weight (:meth:`EditSession.weights_thumbnail`).
+
 Public API: :class:`EditSession`, :class:`EditState`, :func:`standard_graph`, :data:`PROXY_SIZE`,
-:data:`MAX_CLOUD_POINTS`.
+:data:`MAX_CLOUD_POINTS`, :data:`WEIGHTS_SIZE`.
 
 Examples
 --------
@@ -55,7 +59,8 @@ from ..errors import Issue, ValidationError
 from ..method.edit import edit_structure, resolve_triangle
 from .shader import display_shader, lut_shader, pick_view
 
-__all__ = ["MAX_CLOUD_POINTS", "PROXY_SIZE", "EditSession", "EditState", "standard_graph"]
+__all__ = ["MAX_CLOUD_POINTS", "PROXY_SIZE", "WEIGHTS_SIZE", "EditSession", "EditState",
+           "standard_graph"]
 
 #: Longest side of the proxy image the editor renders.
 PROXY_SIZE = 2048
@@ -65,6 +70,9 @@ MAX_CLOUD_POINTS = 200_000
 
 #: Bins per axis of the point cloud's colour histogram.
 CLOUD_BINS = 64
+
+#: Longest side of the thumbnail of the lights' weights the page shows.
+WEIGHTS_SIZE = 160
 
 #: The keys of a triangle edit the editor writes (one entry per triangle).
 EDITOR_OPS = ("scale_height", "scale_radius", "rotate_deg")
@@ -266,6 +274,7 @@ class EditSession:
             self.live = self._live_graph(self._proxy_path())
             self.structure = self.live.evaluate(self.source_node, ocio=ocio,
                                                 context_vars=self.context_vars)
+            self.lights_node, self.lights, self.weights = self._lights()
         except BaseException:
             self.close()
             raise
@@ -286,6 +295,16 @@ class EditSession:
             live.add("__proxy__", "read", path=proxy_path, colorspace=self.source.colorspace)
             live.nodes[self.chain[0]].inputs["image"] = "__proxy__"
         return live
+
+    def _lights(self) -> tuple:
+        """``(node, lights, weights thumbnail)`` of the graph's first ``fit_illuminants`` node
+        (computed once, on the full image), or ``(None, None, None)`` when it has none."""
+        name = next((n for n, nd in self.live.nodes.items() if nd.op == "fit_illuminants"), None)
+        if name is None:
+            return None, None, None
+        outputs = self.live.render(targets=[name], ocio=self.ocio,
+                                   context_vars=self.context_vars).outputs[name]
+        return name, outputs["lights"], _resize(outputs["weights"], WEIGHTS_SIZE)
 
     def _read_source(self):
         name, port = parse_ref(self.source_ref)
@@ -359,7 +378,27 @@ class EditSession:
         state = state or self.state
         target = self.target(state)
         return {"structure": target.to_dict(), **state.to_dict(), "display": self.display,
-                "view": self.view}
+                "view": self.view, "lights": self.light_rgb()}
+
+    def light_rgb(self) -> list | None:
+        """The lights' colours ``[[r, g, b], ...]`` (working space, unit luminance), or None."""
+        return None if self.lights is None else np.asarray(self.lights.colors).tolist()
+
+    def light_colors(self, display=None, view=None) -> np.ndarray | None:
+        """The lights' swatches, uint8 ``(K, 3)``: each colour scaled to a largest component of
+        1, through the display and view; None without lights."""
+        if self.lights is None:
+            return None
+        rgb = np.asarray(self.lights.colors, np.float32)
+        return self.display_colors(rgb / rgb.max(axis=1, keepdims=True), display, view)
+
+    def weights_thumbnail(self) -> np.ndarray | None:
+        """The first light's weight ``w0`` on a long side of at most :data:`WEIGHTS_SIZE`, uint8
+        ``(H, W)`` (0: none of it, 255: all); None without lights."""
+        if self.weights is None:
+            return None
+        w0 = self.weights.pixels[:, :, self.weights.channels.index("w0")]
+        return np.clip(np.round(np.nan_to_num(w0) * 255.0), 0, 255).astype(np.uint8)
 
     def proxy_rgb(self) -> np.ndarray:
         """The proxy's colour, float32 ``(H, W, 3)``, in the working space."""

@@ -509,6 +509,7 @@ function onInit(msg) {
   editor.filter = msg.state.filter;
   editor.gamut = msg.state.gamut;
   editor.structure = msg.state.structure;
+  editor.lights = msg.state.lights ?? null;
   editor.display = info.display; editor.view = info.view;
   $("graph-name").textContent = info.graph;
   cloud.setFrame(info.base);
@@ -533,9 +534,44 @@ async function onDisplay(msg) {
   image.setShader("display", msg.shader, shader);
   cloud.setCloud(f32(points), u8(colors));
   editor.handleColors = msg.vertex_colors;
-  drawHandles(); fillRows();
+  editor.lightColors = msg.light_colors;
+  drawHandles(); fillRows(); fillLights();
   drawImage();
   settle();
+}
+
+// the lights of a graph with fit_illuminants: a swatch and the numbers per light, w0's thumbnail
+async function onLights(msg) {
+  editor.lights = msg.lights;
+  const payload = await fetchBytes(msg.url);
+  if (payload) {
+    const canvas = $("weights");
+    canvas.width = msg.width; canvas.height = msg.height;
+    const grey = u8(payload), rgba = new ImageData(msg.width, msg.height);
+    for (let i = 0; i < grey.length; i++) {
+      rgba.data[4 * i] = rgba.data[4 * i + 1] = rgba.data[4 * i + 2] = grey[i];
+      rgba.data[4 * i + 3] = 255;
+    }
+    canvas.getContext("2d").putImageData(rgba, 0, 0);
+  }
+  fillLights();
+  settle();
+}
+
+function fillLights() {
+  const panel = $("lights"), list = $("light-list");
+  panel.hidden = !editor.lights;
+  if (!editor.lights) return;
+  list.innerHTML = "";
+  editor.lights.forEach((rgb, j) => {
+    const item = document.createElement("span"); item.className = "light";
+    const sw = document.createElement("span"); sw.className = "swatch";
+    sw.dataset.testid = "light-swatch";
+    const c = (editor.lightColors || [])[j] || [255, 255, 255];
+    sw.style.background = `rgb(${c[0]},${c[1]},${c[2]})`;
+    item.append(sw, `${j + 1}: ${rgb.map((x) => x.toFixed(3)).join(" ")}`);
+    list.appendChild(item);
+  });
 }
 
 async function onLut(msg) {
@@ -818,6 +854,7 @@ function connect() {
     else if (msg.type === "exact") onExact(msg);
     else if (msg.type === "lut") onLut(msg);
     else if (msg.type === "display") onDisplay(msg);
+    else if (msg.type === "lights") onLights(msg);
     else if (msg.type === "error") {
       editor.error = msg;
       status(`error: ${msg.message}`);
@@ -842,7 +879,7 @@ window.trinodes = {
   state() {
     return structuredClone({ structure: editor.structure, edits: editor.edits,
                              filter: editor.filter, gamut: editor.gamut, display: editor.display,
-                             view: editor.view });
+                             view: editor.view, lights: editor.lights ?? null });
   },
   idle() {
     return new Promise((resolve) => { editor.waiters.push(resolve); settle(); });
