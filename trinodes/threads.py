@@ -12,6 +12,7 @@ Public API: :func:`get_threads`, :func:`set_threads`, :func:`parallel_rows`.
 from __future__ import annotations
 
 import os
+import sys
 from concurrent.futures import ThreadPoolExecutor
 
 __all__ = ["get_threads", "set_threads", "parallel_rows", "cpu_count"]
@@ -48,12 +49,9 @@ def set_threads(n: int) -> None:
     """
     n = max(1, int(n))
     _state["threads"] = n
-    try:
-        import numba
-
+    numba = sys.modules.get("numba")  # not imported here: the kernels apply the budget on load
+    if numba is not None and hasattr(numba, "set_num_threads"):
         numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    except ImportError:  # pragma: no cover - numba is a dependency
-        pass
 
 
 def _pool(n: int) -> ThreadPoolExecutor:

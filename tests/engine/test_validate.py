@@ -188,3 +188,14 @@ def test_write_settings_a_file_cannot_hold_are_refused_before_rendering(params, 
                                           "params": params}))
     assert len(issues) == 1 and issues[0].startswith(f"/nodes/out/params/{where}: ")
     assert words in issues[0]
+
+
+def test_a_frame_pattern_in_another_spelling_is_the_same_file(tmp_path):
+    # plate.####.exr and plate.%04d.exr name the same files: writing one overwrites the other
+    graph = Graph.from_dict({"trinodes_graph": 1, "nodes": {
+        "src": {"op": "read", "params": {"path": "plate.####.exr"}},
+        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "plate.%04d.exr"}}}},
+        str(tmp_path / "g.json"))
+    issues = [str(i) for i in graph.validate()]
+    assert any(i.startswith("/nodes/out/params/path: 'plate.%04d.exr' is the file node 'src' "
+                            "reads") for i in issues), issues

@@ -299,3 +299,10 @@ def test_separation_parameters_change_the_key():
     graphs = [base(**p) for p in ({}, {"merge": True}, {"min_separation_deg": 10.0})]
     keys = {g.render(targets=["fit"]).keys["fit"] for g in graphs}
     assert len(keys) == 3
+
+
+def test_merge_is_refused_in_track_mode():
+    g = base(merge=True, mode="track", structures="track/s.####.json")
+    with pytest.raises(ValidationError, match=r"/nodes/fit/params/merge: merge changes the number "
+                                              r"of triangles"):
+        g.check()

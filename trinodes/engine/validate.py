@@ -106,12 +106,22 @@ def _file_params(graph, classes, names=None):
                     os.path.normcase(os.path.normpath(path))
 
 
+def _same_file_key(path: str) -> str:
+    """A path as compared for clashes: real path, frame patterns in one spelling (``####``,
+    ``@@@@`` and ``%04d`` name the same files)."""
+    if has_frame_pattern(path):
+        path = expand_frame(path, 0)
+    return os.path.realpath(path)
+
+
 def _file_clash_issues(graph, classes) -> list:
-    reads = {path: name for name, _, p, _, path in _file_params(graph, classes) if p.must_exist}
+    reads = {_same_file_key(path): name
+             for name, _, p, _, path in _file_params(graph, classes) if p.must_exist}
     writes, issues = {}, []
     for name, where, param, value, path in _file_params(graph, classes):
         if not param.output:
             continue
+        path = _same_file_key(path)
         if path in writes:
             issues.append(Issue(where, f"'{value}' is also written by node {writes[path]!r}: "
                                        "one output would overwrite the other"))

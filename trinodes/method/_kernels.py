@@ -28,6 +28,7 @@ import threading
 import numpy as np
 
 from trinodes.progress import compiling_notice
+from trinodes.threads import get_threads
 
 __all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels",
            "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
@@ -104,16 +105,20 @@ def load_numba_kernels() -> dict:
 
             listener = type("CompileListener", (_CompileNotice, event.Listener), {})()
             event.register("numba:compile", listener)
-            for lazy in _LAZY:
-                lazy.dispatcher = numba.njit(**lazy.options)(lazy.py_func)
+            made = {lazy: numba.njit(**lazy.options)(lazy.py_func) for lazy in _LAZY}
             stand_in = _prange   # a global of this module's too, replaced below
             namespaces = {id(lazy.py_func.__globals__): lazy.py_func.__globals__ for lazy in _LAZY}
             for ns in namespaces.values():
                 for name, value in list(ns.items()):
                     if isinstance(value, LazyKernel):
-                        ns[name] = value.dispatcher
+                        ns[name] = made[value]
                     elif value is stand_in:
                         ns[name] = numba.prange
+            # published only now: a thread that finds a dispatcher set skips the lock, and every
+            # callee in the globals must be a dispatcher by then
+            for lazy, dispatcher in made.items():
+                lazy.dispatcher = dispatcher
+            numba.set_num_threads(min(get_threads(), numba.config.NUMBA_NUM_THREADS))
             _NUMBA = numba
         return {lazy: lazy.dispatcher for lazy in _LAZY}
 

@@ -283,7 +283,7 @@ class StructureLayer(Node):
     )
 
     def compute(self, inputs, p, ctx):
-        from ..method.layers import structure_layers  # numba: compiles on import
+        from ..method.layers import structure_layers  # kernel module: numba loads when a kernel first runs
 
         image = inputs["image"]
         structure = check_structure_space(inputs["structure"], ctx)

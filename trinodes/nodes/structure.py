@@ -180,7 +180,12 @@ class FitStructure(Node):
     )
 
     def check(self, params, where, ctx):
-        return mode_issues(params, where)
+        issues = mode_issues(params, where)
+        if params["merge"] and params["mode"] == "track":
+            issues.append(Issue(f"{where}/params/merge", "merge changes the number of triangles, "
+                                "which a tracked structure keeps from frame to frame: fit a "
+                                "smaller k instead"))
+        return issues
 
     def key_extra(self, p, ctx):
         if p.mode == "single":
@@ -201,7 +206,7 @@ class FitStructure(Node):
         return weights
 
     def _fit(self, colors, weights, p, ctx, min_chroma):
-        from ..method.fit import fit_structure  # numba: compiles on import
+        from ..method.fit import fit_structure  # kernel module: numba loads when a kernel first runs
 
         k = None if p.init is not None or p.k == "auto" else p.k
         options = dict(black=p.black, white=p.white, tolerance_deg=p.tolerance_deg,
@@ -356,7 +361,7 @@ class Recolor(ColorNode):
     inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
 
     def prepare(self, inputs, p, ctx):
-        from ..method.recolor import recolor_warnings  # numba: compiles on import
+        from ..method.recolor import recolor_warnings  # kernel module: numba loads when a kernel first runs
 
         source = check_structure_space(inputs["source"], ctx).validate("source")
         target = check_structure_space(inputs["target"], ctx).validate("target")
@@ -367,7 +372,7 @@ class Recolor(ColorNode):
         return source, target
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.recolor import recolor  # numba: compiles on import
+        from ..method.recolor import recolor  # kernel module: numba loads when a kernel first runs
 
         return keep_nonfinite(rgb, lambda finite: recolor(finite, *state))
 
@@ -396,7 +401,7 @@ class StructuralFilter(ColorNode):
         return structure
 
     def apply(self, rgb, p, inputs, ctx, state=None):
-        from ..method.filter import structural_filter  # numba: compiles on import
+        from ..method.filter import structural_filter  # kernel module: numba loads when a kernel first runs
 
         return keep_nonfinite(rgb, lambda finite: structural_filter(
             finite, state, factor=p.factor, mode=p.mode, sigma=p.sigma))
@@ -470,7 +475,7 @@ class GamutReproject(ColorNode):
 
     @staticmethod
     def _reproject(rgb, p, ctx, state):
-        from ..method.gamut import gamut_reproject  # numba: compiles on import
+        from ..method.gamut import gamut_reproject  # kernel module: numba loads when a kernel first runs
 
         if p.method == "aces_rgc":
             return ctx.color.apply(state, rgb)

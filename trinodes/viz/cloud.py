@@ -245,7 +245,7 @@ def _labels(structure, names) -> list:
 def _moved_points(points, structure, target, recolor):
     if not recolor or points.shape[0] == 0:
         return points
-    from ..method.recolor import recolor_reference  # numba: compiles on import
+    from ..method.recolor import recolor_reference  # kernel module: numba loads when a kernel first runs
 
     return recolor_reference(points, structure, target).astype(np.float64)
 
