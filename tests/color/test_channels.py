@@ -157,8 +157,25 @@ def test_unknown_types_get_format_defaults(tmp_path, ctx):
     write_image(img, tmp_path / "new.exr", ctx)
     spec = _parts(tmp_path / "new.exr")[0][0]
     assert _types(spec) == ["half", "half", "half", "float", "half"]
+    colour_only = Image(np.zeros((2, 2, 4), np.float32) + 0.3, "ACEScg", ("R", "G", "B", "N.x"))
+    write_image(colour_only, tmp_path / "colour.tif", ctx)
+    assert _parts(tmp_path / "colour.tif")[0][0].format == oiio.UINT16  # half is no TIFF default
+    # one pixel type a file: the Z data channel is never rounded, so the TIFF is float
     write_image(read_image(tmp_path / "new.exr", ctx), tmp_path / "copy.tif", ctx)
-    assert _parts(tmp_path / "copy.tif")[0][0].format == oiio.UINT16  # half is no TIFF default
+    assert _parts(tmp_path / "copy.tif")[0][0].format == oiio.FLOAT
+
+
+def test_a_data_channel_makes_a_one_type_file_float(tmp_path, ctx):
+    img = Image(np.zeros((2, 2, 4), np.float32) + 0.3, "ACEScg", ("R", "G", "B", "Z"))
+    img.pixels[..., 3] = 123.4
+    write_image(img, tmp_path / "z.tif", ctx, bit_depth="uint16")   # uint16 asked for colour
+    spec = _parts(tmp_path / "z.tif")[0][0]
+    assert spec.format == oiio.FLOAT
+    inp = oiio.ImageInput.open(str(tmp_path / "z.tif"))
+    try:
+        assert inp.read_image(0, 0, 0, 4, oiio.FLOAT)[0, 0, 3] == np.float32(123.4)
+    finally:
+        inp.close()
 
 
 def test_other_parts_a_format_cannot_hold_are_reported(tmp_path):

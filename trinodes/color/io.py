@@ -872,6 +872,10 @@ def _channel_bit_depths(fmt, channels, bit_depth, aov_bit_depth, data_channels, 
         else:
             depth = aov_bit_depth or own(name, fmt.bit_depths) or bit_depth or colour
         depths.append(depth)
+    data = [n for n in channels[3:] if n != "A" and is_data_channel(n, data_channels)]
+    if data and not per_channel and "float" in fmt.bit_depths:
+        # one pixel type for the file (TIFF): a data channel is never rounded, so it is float
+        depths = ["float"] * len(channels)
     return depths
 
 
