@@ -68,7 +68,7 @@ from .engine import registry
 from .engine.execute import Executor
 from .engine.graph import parse_ref
 from .engine.node import ColorNode
-from .engine.preview import SHAPERS, _decode, bake_lut, chain_evaluator
+from .engine.preview import SHAPERS, _decode, _raw_config, bake_lut, chain_evaluator, preview_processor
 from .errors import Issue, TrinodesError, ValidationError
 from .files import atomic_path
 from .names import NameTable, did_you_mean
@@ -141,12 +141,6 @@ class BakeResult:
 
 
 # -- formats ---------------------------------------------------------------------------------------
-
-def _raw_config():
-    config = ocio.Config.CreateRaw()
-    config.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
-    return config
-
 
 def _write_clf(transform, shaper, size, shaper_size, path):
     transform.write(formatName="Academy/ASC Common LUT Format", fileName=path,
@@ -334,18 +328,7 @@ def _check_domain(values, shaper, ext, allow_clip, where) -> list:
 def _file_processor(path):
     # OCIO caches LUT files by path: the file just written must be read afresh
     ocio.ClearAllCaches()
-    transform = ocio.FileTransform(str(path), interpolation=ocio.INTERP_TETRAHEDRAL)
-    return _raw_config().getProcessor(transform).getDefaultCPUProcessor()
-
-
-def _processor(transform):
-    return _raw_config().getProcessor(transform).getDefaultCPUProcessor()
-
-
-def _apply(processor, rgb) -> np.ndarray:
-    out = np.array(rgb, np.float32, copy=True).reshape(-1, 3)
-    processor.apply(ocio.PackedImageDesc(out, out.shape[0], 1, 3))
-    return out
+    return preview_processor(ocio.FileTransform(str(path), interpolation=ocio.INTERP_TETRAHEDRAL))
 
 
 def relative_error(a, b) -> np.ndarray:
@@ -367,11 +350,11 @@ def _accuracy(color, path, fmt, transform, evaluate, samples, section_space, fil
     would (between its spaces, tetrahedral), and the exact section. A ``.clf`` is measured on the
     transform it holds (written to 8 significant digits: reading back 100 MB of XML measured the
     same and took longer than the bake); the other formats on the file as read back."""
-    processor = _processor(transform) if fmt.holds_ops else _file_processor(path)
+    processor = preview_processor(transform) if fmt.holds_ops else _file_processor(path)
     exact = evaluate(samples)
     x = samples if file_space == section_space else \
         color.apply(color.processor(section_space, file_space), samples)
-    y = _apply(processor, x)
+    y = color.apply(processor, x)
     if file_out_space != out_space:
         y = color.apply(color.processor(file_out_space, out_space), y)
     err = relative_error(y, exact)
