@@ -8,7 +8,7 @@ a partial file nor destroys an existing one. A file's *identity* (its size and m
 goes into content keys and cache records, so an edited input is never served from a cache.
 
 Public API: :func:`atomic_path`, :func:`atomic_write_text`, :func:`temp_name`,
-:func:`file_identity`, :func:`stat_identity`, :func:`read_json`.
+:func:`file_identity`, :func:`stat_identity`, :func:`read_json`, :func:`write_json`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import uuid
 from .errors import TrinodesError
 
 __all__ = ["atomic_path", "atomic_write_text", "temp_name", "file_identity", "stat_identity",
-           "read_json"]
+           "read_json", "write_json"]
 
 
 def temp_name(path: str) -> str:
@@ -119,3 +119,26 @@ def read_json(path, what: str = "file", error=TrinodesError):
         raise error(f"{path}: cannot read {what}: {exc.strerror}") from None
     except (ValueError, RecursionError) as exc:
         raise error(f"{path}: not valid JSON: {exc}") from None
+
+
+def write_json(path, value, what: str = "file", error=TrinodesError) -> None:
+    """Write ``value`` as indented JSON to ``path`` atomically, its folder made if needed; a
+    folder in the way or a failed write raises ``error`` with one line naming ``what``.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> target = os.path.join(tempfile.mkdtemp(), "sub", "a.json")
+    >>> write_json(target, {"a": 1}, "lights file")
+    >>> read_json(target)
+    {'a': 1}
+    """
+    text = json.dumps(value, indent=2, allow_nan=False) + "\n"
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise error(f"{path}: is a folder, not a {what}")
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        atomic_write_text(path, text)
+    except OSError as exc:
+        raise error(f"{path}: cannot write the {what}: {exc.strerror or exc}") from None

@@ -23,7 +23,6 @@ problems as ``issues`` (a list of :class:`trinodes.errors.Issue`).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import numbers
 import os
@@ -34,7 +33,7 @@ import numpy as np
 from trinodes.errors import Issue, StructureError
 from trinodes.method.frame import AXIS_EPS, Frame
 
-from ..files import atomic_write_text, read_json
+from ..files import read_json, write_json
 
 __all__ = ["Structure", "STRUCTURE_VERSION", "MIN_SEPARATION_DEG", "jsonable"]
 
@@ -488,17 +487,7 @@ class Structure:
         The structure is validated as a target first, so a file on disk is always readable.
         """
         self.validate("target")
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
-        path = os.fspath(path)
-        if os.path.isdir(path):
-            raise StructureError(f"{path}: is a folder, not a structure file")
-        folder = os.path.dirname(os.path.abspath(path))
-        try:
-            os.makedirs(folder, exist_ok=True)
-            atomic_write_text(path, text)
-        except OSError as exc:
-            raise StructureError(f"{path}: cannot write the structure file: "
-                                 f"{exc.strerror or exc}") from None
+        write_json(path, self.to_dict(), "structure file", StructureError)
 
     @classmethod
     def load(cls, path) -> "Structure":

@@ -7,7 +7,7 @@ Display node
 (the view's looks included), as ``oiiotool --ociodisplay`` does. The result is tagged with the
 display's colour space, so a following ``write`` stores it as it is.
 
-Public API (ops): ``display``.
+Public API (ops): ``display``; :func:`display_view_problems` (the check ``write`` shares).
 
 Examples
 --------
@@ -25,7 +25,19 @@ from __future__ import annotations
 from ..engine import Bool, ColorNode, String, register
 from ..errors import ColorError, Issue
 
-__all__ = ["Display"]
+__all__ = ["Display", "display_view_problems"]
+
+
+def display_view_problems(params, ctx) -> dict:
+    """The ``display`` and ``view`` parameters against the config's displays and views:
+    ``{field: text}``, empty when they are known (or no config is loaded yet)."""
+    if ctx is None or ctx.color is None:
+        return {}
+    try:
+        ctx.color.display_view(params["display"] or None, params["view"] or None)
+    except ColorError as exc:
+        return {"display" if str(exc).startswith("unknown display") else "view": str(exc)}
+    return {}
 
 
 @register
@@ -45,14 +57,8 @@ class Display(ColorNode):
     )
 
     def check(self, params, where, ctx):
-        if ctx is None or ctx.color is None:
-            return []
-        try:
-            ctx.color.display_view(params["display"] or None, params["view"] or None)
-        except ColorError as exc:
-            field = "display" if str(exc).startswith("unknown display") else "view"
-            return [Issue(f"{where}/params/{field}", str(exc))]
-        return []
+        return [Issue(f"{where}/params/{field}", message)
+                for field, message in display_view_problems(params, ctx).items()]
 
     def output_space(self, p, ctx, input_space):
         return ctx.color.display_space(p.display or None, p.view or None)

@@ -30,9 +30,10 @@ from ..engine import (
     register,
 )
 from ..engine.pixels import premultiply, unpremultiply
-from ..errors import ColorError, ImageIOError, Issue
+from ..errors import ImageIOError, Issue
 from ..files import file_identity
 from ..frames import frame_path
+from .display import display_view_problems
 
 __all__ = ["Read", "Write", "frame_file"]
 
@@ -210,13 +211,7 @@ def _display_problems(params, ctx) -> dict:
     if params["colorspace"]:
         return {"colorspace": "colorspace and display/view exclude each other: the file is "
                               "either in a colour space or through a display and view"}
-    if ctx is None or ctx.color is None:
-        return {}
-    try:
-        ctx.color.display_view(params["display"] or None, params["view"] or None)
-    except ColorError as exc:
-        return {"display" if str(exc).startswith("unknown display") else "view": str(exc)}
-    return {}
+    return display_view_problems(params, ctx)
 
 
 class _Recorded:

@@ -24,7 +24,6 @@ Public API (ops): ``fit_illuminants``, ``balance``, ``relight``, ``read_lights``
 from __future__ import annotations
 
 import inspect
-import json
 import math
 import os
 
@@ -47,7 +46,7 @@ from ..engine import (
 from ..engine.node import MASK_PARAMS
 from ..engine.pixels import premultiply, unpremultiply
 from ..errors import Issue, NodeError, TrinodesError, ValidationError
-from ..files import atomic_write_text, file_identity, read_json
+from ..files import file_identity, read_json, write_json
 from ..method.lights import Lights, balance, fit_illuminants, relight
 from .kinds import LIGHTS
 from .point import luma_weights
@@ -323,16 +322,7 @@ class WriteLights(Node):
 
 def save_lights(lights: Lights, path) -> None:
     """Write the JSON form of ``lights`` to ``path`` atomically (temporary file, then rename)."""
-    text = json.dumps(lights.to_dict(), indent=2, allow_nan=False) + "\n"
-    path = os.fspath(path)
-    if os.path.isdir(path):
-        raise TrinodesError(f"{path}: is a folder, not a lights file")
-    try:
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        atomic_write_text(path, text)
-    except OSError as exc:
-        raise TrinodesError(f"{path}: cannot write the lights file: {exc.strerror or exc}") \
-            from None
+    write_json(path, lights.to_dict(), "lights file")
 
 
 def load_lights(path, luminance_weights) -> Lights:
