@@ -1,5 +1,6 @@
 """Helpers shared by the picture tests."""
 
+import argparse
 import os
 
 import numpy as np
@@ -43,3 +44,13 @@ def tile_box(sheet_tiles, index, title=None):
     x, y, cell_width = layout.cell(index)
     x += (cell_width - sheet_tiles[index].shape[1]) // 2
     return layout, x, y
+
+
+def command_args(add_args, *argv):
+    """The parsed ``argv`` of a picture command whose parser ``add_args`` fills, with the shared
+    options (``--ocio``, ``--ocio-context``, ``--debug``) at their defaults."""
+    parser = argparse.ArgumentParser()
+    add_args(parser)
+    args = parser.parse_args(list(argv))
+    args.ocio, args.ocio_context, args.debug = None, [], False
+    return args

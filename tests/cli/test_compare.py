@@ -1,12 +1,11 @@
 """``trinodes compare``: a contact sheet of photographs of different sizes, through the default
 display/view, and bad input as one-line errors with no file written."""
 
-import argparse
 import os
 
 import numpy as np
 import pytest
-from viz_helpers import DATA, flat, read_png, tile_box
+from viz_helpers import DATA, command_args, flat, read_png, tile_box
 
 from trinodes.cli.compare import add_compare_args, cmd_compare
 from trinodes.color.config import ColorContext
@@ -17,11 +16,7 @@ from trinodes.viz.sheet import _layout
 
 
 def compare_args(*argv):
-    parser = argparse.ArgumentParser()
-    add_compare_args(parser)
-    args = parser.parse_args(list(argv))
-    args.ocio, args.ocio_context, args.debug = None, [], False
-    return args
+    return command_args(add_compare_args, *argv)
 
 
 def test_cmd_compare_photographs_of_different_sizes(tmp_path, capsys):

@@ -1,12 +1,11 @@
 """``trinodes plot``: the picture written with a structure, with a target, and bad input as
 one-line errors with no file written."""
 
-import argparse
 import os
 
 import numpy as np
 import pytest
-from viz_helpers import DATA, assert_picture
+from viz_helpers import DATA, assert_picture, command_args
 
 from trinodes.cli.plot import add_plot_args, cmd_plot
 from trinodes.errors import ImageIOError, StructureError, TrinodesError
@@ -14,11 +13,7 @@ from trinodes.method.structure import Structure
 
 
 def plot_args(*argv):
-    parser = argparse.ArgumentParser()
-    add_plot_args(parser)
-    args = parser.parse_args(list(argv))
-    args.ocio, args.ocio_context, args.debug = None, [], False
-    return args
+    return command_args(add_plot_args, *argv)
 
 
 @pytest.fixture(scope="module")

@@ -84,14 +84,20 @@ def test_data_channel_names():
     assert not is_data_channel("Zdepth_is_not") and not is_data_channel("grid")
 
 
+def _copy(tmp_path, read=(), write=()):
+    """Write :func:`_mixed_exr` as ``plate.exr``, render read -> write (with the ``read`` and
+    ``write`` parameters) to ``out.exr``; the plate's two parts' pixels and the copy's parts."""
+    px, spec_px = _mixed_exr(tmp_path / "plate.exr")
+    g = Graph(path=str(tmp_path / "g.json"))
+    g.add("src", "read", path="plate.exr", **dict(read))
+    g.add("out", "write", inputs={"image": "src"}, path="out.exr", **dict(write))
+    g.render()
+    return px, spec_px, _parts(tmp_path / "out.exr")
+
+
 def test_read_write_keeps_types_values_and_parts(tmp_path):
     src = tmp_path / "plate.exr"
-    px, spec_px = _mixed_exr(src)
-    g = Graph(path=str(tmp_path / "g.json"))
-    g.add("src", "read", path="plate.exr", part="beauty")
-    g.add("out", "write", inputs={"image": "src"}, path="out.exr")
-    g.render()
-    (spec, out), (spec2, out2) = _parts(tmp_path / "out.exr")
+    px, spec_px, ((spec, out), (spec2, out2)) = _copy(tmp_path, read={"part": "beauty"})
     assert spec.channelnames == NAMES and _types(spec) == TYPES
     assert spec.get_string_attribute("oiio:subimagename") == "beauty"
     assert np.array_equal(_bits(out), _bits(px))                     # every channel, bit for bit
@@ -108,13 +114,7 @@ def test_read_write_keeps_types_values_and_parts(tmp_path):
 
 
 def test_second_part_read_keeps_its_place(tmp_path):
-    src = tmp_path / "plate.exr"
-    px, spec_px = _mixed_exr(src)
-    g = Graph(path=str(tmp_path / "g.json"))
-    g.add("src", "read", path="plate.exr", part="spec")
-    g.add("out", "write", inputs={"image": "src"}, path="out.exr")
-    g.render()
-    (spec, out), (spec2, out2) = _parts(tmp_path / "out.exr")
+    px, spec_px, ((spec, out), (spec2, out2)) = _copy(tmp_path, read={"part": "spec"})
     assert spec.get_string_attribute("oiio:subimagename") == "beauty"
     assert _types(spec) == TYPES and np.array_equal(_bits(out), _bits(px))
     assert spec2.get_string_attribute("oiio:subimagename") == "spec"
@@ -122,12 +122,8 @@ def test_second_part_read_keeps_its_place(tmp_path):
 
 
 def test_other_parts_drop(tmp_path):
-    _mixed_exr(tmp_path / "plate.exr")
-    g = Graph(path=str(tmp_path / "g.json"))
-    g.add("src", "read", path="plate.exr")
-    g.add("out", "write", inputs={"image": "src"}, path="out.exr", other_parts="drop")
-    g.render()
-    assert len(_parts(tmp_path / "out.exr")) == 1
+    *_, parts = _copy(tmp_path, write={"other_parts": "drop"})
+    assert len(parts) == 1
 
 
 def test_explicit_bit_depths(tmp_path):
