@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+from graph_files import pattern_chain, write_graph
 
 from trinodes.cli import main
 
@@ -196,12 +197,8 @@ def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_temporary_file(tmp_path):
     import signal
     import time
 
-    graph = {"trinodes_graph": 1, "nodes": {
-        "src": {"op": "pattern", "params": {"width": 64, "height": 64}},
-        "slow": {"op": "test_sleep", "inputs": {"image": "src"}, "params": {"seconds": 30}},
-        "out": {"op": "write", "inputs": {"image": "slow"}, "params": {"path": "out.exr"}}}}
-    path = tmp_path / "g.json"
-    path.write_text(json.dumps(graph))
+    path = write_graph(tmp_path / "g.json",
+                       pattern_chain("slow", "test_sleep", {"seconds": 30}, size=(64, 64)))
     nodes = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sequence")
     code = (f"import sys; sys.path.insert(0, {nodes!r}); import slow_node; "
             f"slow_node.register_nodes(); "

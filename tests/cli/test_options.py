@@ -2,12 +2,12 @@
 bake, and the filter of commands that print without a log."""
 
 import io
-import json
 import sys
 
 import numpy as np
 import pytest
 from farm_helpers import write_plate
+from graph_files import pattern_chain, write_graph
 
 from trinodes.cli import main
 from trinodes.cli.options import log_streams
@@ -20,12 +20,10 @@ PINNED = "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4"
 def warned(tmp_path, monkeypatch):
     """A graph whose render warns: $OCIO overrides its color.config."""
     monkeypatch.setenv("OCIO", PINNED)
-    graph = {"trinodes_graph": 1, "color": {"config": "trinodes://rec709"}, "nodes": {
+    return write_graph(tmp_path / "w.json", {
         "src": {"op": "pattern", "params": {"width": 8, "height": 4}},
-        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "w.exr"}}}}
-    path = tmp_path / "w.json"
-    path.write_text(json.dumps(graph))
-    return path
+        "out": {"op": "write", "inputs": {"image": "src"}, "params": {"path": "w.exr"}}},
+        color={"config": "trinodes://rec709"})
 
 
 @pytest.mark.parametrize("flags, level", [
@@ -88,12 +86,7 @@ def test_log_streams_drop_stdout_below_info_and_warnings_below_warning(monkeypat
 
 
 def test_bake_is_silent_but_for_errors_when_quiet(tmp_path, capsys):
-    graph = {"trinodes_graph": 1, "nodes": {
-        "src": {"op": "pattern", "params": {"width": 8, "height": 4}},
-        "ev": {"op": "exposure", "inputs": {"image": "src"}, "params": {"stops": 0.5}},
-        "out": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out.exr"}}}}
-    path = tmp_path / "g.json"
-    path.write_text(json.dumps(graph))
+    path = write_graph(tmp_path / "g.json", pattern_chain("ev", "exposure", {"stops": 0.5}))
     out = tmp_path / "look.clf"
     assert main(["bake", str(path), "--from", "ev", "--to", "ev", "-o", str(out), "--quiet"]) == 0
     assert capsys.readouterr() == ("", "") and out.is_file()
