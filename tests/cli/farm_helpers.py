@@ -3,16 +3,13 @@
 import json
 
 import numpy as np
-import OpenImageIO as oiio
+from image_files import write_image
 
 
 def write_plate(path, value=0.25, size=(8, 4)):
     """A small float EXR plate: ``value`` everywhere, or the ``(height, width, 3)`` array."""
     width, height = size
-    buf = oiio.ImageBuf(oiio.ImageSpec(width, height, 3, oiio.FLOAT))
-    pixels = np.broadcast_to(np.asarray(value, np.float32), (height, width, 3))
-    buf.set_pixels(oiio.ROI(0, width, 0, height), np.ascontiguousarray(pixels))
-    assert buf.write(str(path)), buf.geterror()
+    write_image(path, np.broadcast_to(np.asarray(value, np.float32), (height, width, 3)))
 
 
 def write_shot(folder, frames, missing=()):

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from image_files import write_image as write_file
 
 from trinodes.cli import main
 from trinodes.color.integrity import truncation
@@ -17,10 +18,7 @@ CHEAP = set(FORMATS)  # validate's cheap checks cover every format written
 
 
 def _write(path, fmt):
-    rng = np.random.default_rng(1)
-    buf = oiio.ImageBuf(oiio.ImageSpec(64, 48, 3, fmt))
-    buf.set_pixels(oiio.ROI(), rng.random((48, 64, 3)).astype(np.float32))
-    assert buf.write(str(path)), buf.geterror()
+    write_file(path, np.random.default_rng(1).random((48, 64, 3)), fmt=fmt)
     return path
 
 

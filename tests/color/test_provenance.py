@@ -11,6 +11,7 @@ import numpy as np
 import OpenImageIO as oiio
 import PyOpenColorIO as ocio
 import pytest
+from image_files import write_image as write_file
 
 import trinodes
 from trinodes.cli import main
@@ -151,9 +152,7 @@ def test_cli_reports_disagreeing_tags_once_as_a_trinodes_warning(tmp_path, capsy
 @pytest.mark.parametrize("ext, depth", [(".png", "uint16"), (".jpg", "uint8")])
 def test_provenance_in_png_jpeg_and_frames(tmp_path, monkeypatch, ext, depth):
     graph = tmp_path / "g.json"
-    buf = oiio.ImageBuf(oiio.ImageSpec(4, 4, 3, "uint8"))
-    buf.set_pixels(oiio.ROI(), _smooth(4, 4))
-    assert buf.write(str(tmp_path / "in.png"))
+    write_file(tmp_path / "in.png", _smooth(4, 4), fmt="uint8")
     graph.write_text(json.dumps({"trinodes_graph": 1, "nodes": {
         "src": {"op": "read", "params": {"path": "in.png"}},
         "out": {"op": "write", "inputs": {"image": "src"},
