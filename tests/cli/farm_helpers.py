@@ -1,8 +1,7 @@
 """Small shots and graphs for the farm-facing command-line tests (plates written with OIIO)."""
 
-import json
-
 import numpy as np
+from graph_files import write_graph
 from image_files import write_image
 
 
@@ -18,12 +17,9 @@ def write_shot(folder, frames, missing=()):
     for frame in frames:
         if frame not in missing:
             write_plate(folder / f"plate.{frame:04d}.exr", 0.1 + 0.01 * frame)
-    graph = {"trinodes_graph": 1, "nodes": {
+    (folder / "out").mkdir(exist_ok=True)
+    return write_graph(folder / "shot.json", {
         "src": {"op": "read", "params": {"path": "plate.####.exr"}},
         "ev": {"op": "exposure", "inputs": {"image": "src"}, "params": {"stops": 0.5}},
         "exr": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out/o.####.exr"}},
-        "png": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out/o.####.png"}}}}
-    (folder / "out").mkdir(exist_ok=True)
-    path = folder / "shot.json"
-    path.write_text(json.dumps(graph))
-    return path
+        "png": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out/o.####.png"}}})

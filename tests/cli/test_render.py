@@ -6,6 +6,7 @@ import os
 
 import pytest
 from farm_helpers import write_plate, write_shot
+from graph_files import write_graph
 
 from trinodes.cli import main
 
@@ -14,14 +15,11 @@ from trinodes.cli import main
 def still(tmp_path):
     """A graph reading one plate into an EXR, a PNG and a structure file."""
     write_plate(tmp_path / "plate.exr")
-    graph = {"trinodes_graph": 1, "nodes": {
+    return write_graph(tmp_path / "g.json", {
         "src": {"op": "read", "params": {"path": "plate.exr"}},
         "ev": {"op": "exposure", "inputs": {"image": "src"}, "params": {"stops": 1.0}},
         "exr": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out.exr"}},
-        "png": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out.png"}}}}
-    path = tmp_path / "g.json"
-    path.write_text(json.dumps(graph))
-    return path
+        "png": {"op": "write", "inputs": {"image": "ev"}, "params": {"path": "out.png"}}})
 
 
 def _files(folder) -> set:
