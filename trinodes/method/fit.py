@@ -166,20 +166,26 @@ def _merged_pairs(theta):
 # automatic initialisation
 
 
+def _smoothed_hue_histogram(theta, weight, sigma_deg):
+    """Circular histogram of the angles ``theta`` (``_HUE_BINS`` bins of ``weight``), smoothed by
+    a circular Gaussian of ``sigma_deg`` and clipped at 0 (FFT rounding)."""
+    width = 2 * np.pi / _HUE_BINS
+    idx = np.floor((theta % (2 * np.pi)) / width).astype(np.intp) % _HUE_BINS
+    raw = np.bincount(idx, weights=weight, minlength=_HUE_BINS)
+    offsets = np.arange(_HUE_BINS)
+    dist = np.minimum(offsets, _HUE_BINS - offsets) * width
+    kernel = np.exp(-0.5 * (dist / math.radians(sigma_deg)) ** 2)
+    smooth = np.fft.irfft(np.fft.rfft(raw) * np.fft.rfft(kernel / kernel.sum()), _HUE_BINS)
+    return np.clip(smooth, 0.0, None)
+
+
 class _HueHistogram:
     """Smoothed circular hue histogram (chroma-weighted) of a cloud."""
 
     def __init__(self, cloud, frame):
         theta, r, _ = cloud.cylindrical(frame)
-        width = 2 * np.pi / _HUE_BINS
-        idx = np.floor((theta % (2 * np.pi)) / width).astype(np.intp) % _HUE_BINS
-        raw = np.bincount(idx, weights=cloud.weights * r, minlength=_HUE_BINS)
-        offsets = np.arange(_HUE_BINS)
-        dist = np.minimum(offsets, _HUE_BINS - offsets) * width
-        kernel = np.exp(-0.5 * (dist / math.radians(_HUE_SIGMA_DEG)) ** 2)
-        smooth = np.fft.irfft(np.fft.rfft(raw) * np.fft.rfft(kernel / kernel.sum()), _HUE_BINS)
-        self.values = np.clip(smooth, 0.0, None)
-        self.centres = (offsets + 0.5) * width
+        self.values = _smoothed_hue_histogram(theta, cloud.weights * r, _HUE_SIGMA_DEG)
+        self.centres = (np.arange(_HUE_BINS) + 0.5) * (2 * np.pi / _HUE_BINS)
 
     def peaks(self):
         """Peak angles and prominences, most prominent first (ties: lower angle first)."""

@@ -1061,7 +1061,7 @@ def fit_illuminants(rgb, count=2, given_lights=None, smoothness=1.0,
         raise ValidationError([Issue("smoothness", f"expected a number >= 0, got {smoothness!r}")])
     meta = {"given": given_lights is not None}
     if given_lights is not None:
-        lights = given_lights if isinstance(given_lights, Lights) else Lights(given_lights, None, lw)
+        lights = _as_lights(given_lights, lw)
         colors = lights.colors
         working_space = working_space if working_space is not None else lights.working_space
     else:

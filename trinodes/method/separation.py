@@ -39,10 +39,9 @@ Examples
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from .fit import _HUE_BINS, _smoothed_hue_histogram, _wrap, fit_structure
 from .frame import AXIS_EPS
 from .structure import Structure
 
@@ -51,18 +50,13 @@ __all__ = ["coincident_pairs", "merge_coincident", "MIN_SEPARATION_DEG"]
 #: Default hue separation below which two vertices may be the same population.
 MIN_SEPARATION_DEG = 5.0
 
-_BINS = 720
 _SIGMA_DEG = 1.0
 _VALLEY = 0.5
 _SAMPLES = 1 << 20  # pixels (taken at a fixed stride) enough for the hue histogram
 
 
-def _wrap(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
 def _hue_density(colors, weights, frame, min_chroma) -> np.ndarray:
-    """The smoothed, chroma-weighted circular hue histogram of the colours (``_BINS`` bins)."""
+    """The smoothed, chroma-weighted circular hue histogram of the colours (``_HUE_BINS`` bins)."""
     px = np.asarray(colors, dtype=np.float32).reshape(-1, 3)
     w = np.ones(len(px)) if weights is None else np.asarray(weights, np.float64).reshape(-1)
     stride = max(1, len(px) // _SAMPLES)
@@ -70,24 +64,16 @@ def _hue_density(colors, weights, frame, min_chroma) -> np.ndarray:
     ok = np.all(np.isfinite(px), axis=1) & np.isfinite(w) & (w > 0)
     theta, r, _ = frame.to_cylindrical(px[ok])
     rmin = max(min_chroma * frame.L, AXIS_EPS * frame.L)
-    weight = w[ok] * np.minimum(1.0, r / rmin) * r
-    width = 2 * np.pi / _BINS
-    idx = np.floor((theta % (2 * np.pi)) / width).astype(np.intp) % _BINS
-    raw = np.bincount(idx, weights=weight, minlength=_BINS)
-    offsets = np.arange(_BINS)
-    dist = np.minimum(offsets, _BINS - offsets) * width
-    kernel = np.exp(-0.5 * (dist / math.radians(_SIGMA_DEG)) ** 2)
-    return np.clip(np.fft.irfft(np.fft.rfft(raw) * np.fft.rfft(kernel / kernel.sum()), _BINS),
-                   0.0, None)
+    return _smoothed_hue_histogram(theta, w[ok] * np.minimum(1.0, r / rmin) * r, _SIGMA_DEG)
 
 
 def _valley_ratio(density, a, b) -> float:
     """Lowest density on the shorter arc from hue ``a`` to ``b`` over the lower end value."""
-    width = 2 * np.pi / _BINS
-    ia, ib = (int(np.floor((x % (2 * np.pi)) / width)) % _BINS for x in (a, b))
+    width = 2 * np.pi / _HUE_BINS
+    ia, ib = (int(np.floor((x % (2 * np.pi)) / width)) % _HUE_BINS for x in (a, b))
     if _wrap(b - a) < 0:
         ia, ib = ib, ia
-    arc = np.arange(ia, ia + (ib - ia) % _BINS + 1) % _BINS
+    arc = np.arange(ia, ia + (ib - ia) % _HUE_BINS + 1) % _HUE_BINS
     ends = min(density[ia], density[ib])
     return float(density[arc].min() / ends) if ends > 0 else 1.0
 
@@ -142,8 +128,6 @@ def merge_coincident(colors, structure: Structure, weights=None,
     ``meta["fit"]["coincident_merged"]`` lists what was merged: ``{"dropped", "kept",
     "separation_deg"}`` per step, in the indices of the structure at that step.
     """
-    from .fit import fit_structure  # numba kernels: compiled when a fit first runs
-
     merged = []
     while structure.k > 1:
         pairs = coincident_pairs(colors, structure, weights, min_separation_deg, min_chroma)
