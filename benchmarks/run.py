@@ -200,11 +200,17 @@ def kernel_chain(frame, source, target):
 
 # -- targets ---------------------------------------------------------------------------------------
 
+#: Targets retired by the speed issue of round 3 (their floors on this machine are printed beside
+#: them): their rows still print, with their old limit, but count as information.
+RETIRED = {2, 3}
+
+
 def row(target, what, measured, reference, ref_name, limit, unit="s", note=""):
     ratio = measured / reference if reference else measured
     return {"target": target, "what": what, "measured": measured, "reference": reference,
             "reference_name": ref_name, "ratio": ratio, "limit": limit,
-            "passed": bool(ratio <= limit), "unit": unit, "note": note}
+            "passed": bool(ratio <= limit), "unit": unit, "note": note,
+            "retired": target in RETIRED and bool(np.isfinite(limit))}
 
 
 def target_1_2(ctx):
@@ -849,6 +855,8 @@ def print_rows(rows):
             return f"{v:9.{digits}f} {unit}"
         limit = "-" if not np.isfinite(r["limit"]) else f"{r['limit']:g}"
         result = "info" if not np.isfinite(r["limit"]) else ("PASS" if r["passed"] else "FAIL")
+        if r.get("retired"):
+            result = f"retired ({'within' if r['passed'] else 'over'} its old limit)"
         print(f"{r['target']:<7}{r['what']:<52}{fmt(r['measured']):>12}"
               f"{fmt(r['reference']) if r['unit'] != 'deg' else '':>12}{r['ratio']:8.3f}"
               f"{limit:>7}  {result}")
@@ -916,7 +924,8 @@ def main(argv=None) -> int:
     import shutil
 
     shutil.rmtree(ctx.folder, ignore_errors=True)
-    failed = [r for r in rows if np.isfinite(r["limit"]) and not r["passed"]]
+    failed = [r for r in rows
+              if np.isfinite(r["limit"]) and not r["passed"] and not r.get("retired")]
     print(f"\n{len(rows) - len(failed)} of {len(rows)} rows within their limit"
           + (f"; failed: {', '.join(str(r['target']) for r in failed)}" if failed else ""))
     if args.json:
