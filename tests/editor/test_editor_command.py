@@ -46,3 +46,30 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
     proc = _start([str(graph), "--no-open"], tmp_path)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "edit_structure" in err
+
+
+def test_graph_variables_expand_as_for_render_and_save_keeps_them(photo_path, tmp_path):
+    import json
+    import shutil
+
+    from trinodes.cli import build_parser
+    from trinodes.cli.edit import build_session
+    from trinodes.editor.session import standard_graph
+
+    shutil.copy(photo_path, tmp_path / "shot.png")
+    graph_path = str(tmp_path / "look.json")
+    g = standard_graph(str(tmp_path / "shot.png"), k=2, graph_path=graph_path)
+    g.nodes["src"].params["path"] = "${SHOT}.png"
+    g.nodes["fit"].params["k"] = 1
+    g.save(graph_path)
+    args = build_parser().parse_args(["edit", graph_path, "--no-open", "--ocio-context",
+                                      "SHOT=shot", "--set", "fit.k=2"])
+    session = build_session(args)
+    try:
+        assert session.structure.k == 2                      # --set applied
+        session.save()
+    finally:
+        session.close()
+    saved = json.loads(open(graph_path).read())
+    assert saved["nodes"]["src"]["params"]["path"] == "${SHOT}.png"   # written as it was
+    assert saved["nodes"]["fit"]["params"]["k"] == 2

@@ -20,10 +20,10 @@ import os
 
 from ..editor.command import missing_extra, serve
 from ..editor.session import EditSession, standard_graph
-from ..engine.graph import Graph, parse_set
+from ..engine.graph import parse_set
 from ..errors import Issue, ValidationError
 from .fit import k_value
-from .options import EXIT_OK, context_vars
+from .options import EXIT_OK, context_vars, expand_graph, load_graph
 
 __all__ = ["add_edit_args", "build_session", "cmd_edit"]
 
@@ -49,15 +49,17 @@ def build_session(args) -> EditSession:
     if not os.path.isfile(path):
         raise ValidationError([Issue(path, "no such file")])
     if path.lower().endswith(".json"):
-        graph = Graph.load(path)
+        # as render and validate load it, but save writes ${NAME} as the file has it
+        written = load_graph(args, path, expand=False)
         output = args.output or path
     else:
-        graph = standard_graph(path, k=args.k, graph_path=args.output)
-        output = graph.path
-    if args.set:
-        graph = graph.with_overrides(dict(parse_set(s) for s in args.set))
-    return EditSession(graph, output=output, ocio=getattr(args, "ocio", None),
-                       context_vars=context_vars(args))
+        written = standard_graph(path, k=args.k, graph_path=args.output)
+        output = written.path
+        if args.set:
+            written = written.with_overrides(dict(parse_set(s) for s in args.set))
+    return EditSession(expand_graph(written, args), output=output,
+                       ocio=getattr(args, "ocio", None), context_vars=context_vars(args),
+                       written=written)
 
 
 def cmd_edit(args) -> int:

@@ -12,7 +12,7 @@ exit statuses of every command.
 Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
 :func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,
 :func:`add_graph_args`, :func:`context_vars`,
-:func:`load_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
+:func:`load_graph`, :func:`expand_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
 :func:`check_picture_output`.
 """
 
@@ -34,7 +34,7 @@ from ..progress import LOG_LEVELS, Log
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
            "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_log_args", "command_log",
            "log_streams", "colour_setup", "add_graph_args", "context_vars",
-           "load_graph", "add_colour_args",
+           "load_graph", "expand_graph", "add_colour_args",
            "positive", "color_context", "check_picture_output"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_SKIPPED_FRAMES = 0, 1, 2, 3
@@ -164,12 +164,20 @@ def context_vars(args) -> dict:
     return out
 
 
-def load_graph(args):
-    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied and
-    ``${NAME}`` expanded (:mod:`trinodes.engine.variables`)."""
-    graph = Graph.load(args.graph)
+def load_graph(args, path=None, expand=True):
+    """The graph file ``path`` (default ``args.graph``) with the ``--set NODE.PARAM=VALUE``
+    overrides applied and, unless ``expand`` is false, ``${NAME}`` expanded
+    (:func:`expand_graph`)."""
+    graph = Graph.load(args.graph if path is None else path)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
     graph = graph.with_overrides(overrides) if overrides else graph
+    return expand_graph(graph, args) if expand else graph
+
+
+def expand_graph(graph, args):
+    """A copy of ``graph`` with ``${NAME}`` expanded from the graph's ``color.context``, the
+    ``--ocio-context`` variables, the environment and the config's declared defaults
+    (:mod:`trinodes.engine.variables`)."""
     return expand_variables(graph, context_vars(args), defaults=_config_defaults(graph, args))
 
 

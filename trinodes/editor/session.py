@@ -251,11 +251,15 @@ class EditSession:
         As for :meth:`Graph.render`.
     lut_size
         Lattice points per axis of the preview LUT.
+    written
+        The graph as its file has it (``${NAME}`` not expanded), which :meth:`save` writes with
+        the edited parameters; default ``graph``, which the session renders (expanded).
     """
 
     def __init__(self, graph, output=None, ocio=None, context_vars=None, lut_size=DEFAULT_SIZE,
-                 proxy_size=PROXY_SIZE):
+                 proxy_size=PROXY_SIZE, written=None):
         self.graph = graph
+        self.written = graph if written is None else written
         self.output = os.path.abspath(output or graph.path)
         self.ocio, self.context_vars = ocio, dict(context_vars or {})
         self.lut_size = int(lut_size)
@@ -485,15 +489,17 @@ class EditSession:
 
     # -- files -------------------------------------------------------------------------------------
     def saved_graph(self, state: EditState | None = None) -> Graph:
-        """The graph with ``state``'s parameters; every other node and key as it was."""
-        g = self.graph.copy()
+        """The graph as written (``${NAME}`` kept) with ``state``'s parameters; every other node
+        and key as it was."""
+        g = self.written.copy()
         return self._apply(g, state or self.state)
 
     def save(self, state: EditState | None = None) -> str:
         """Write the graph with ``state``'s parameters to :attr:`output`, atomically."""
         self.target(state or self.state)          # edits that do not apply are refused
+        self._apply(self.graph.copy(), state or self.state).check(
+            ocio=self.ocio, context_vars=self.context_vars)
         g = self.saved_graph(state)
-        g.check(ocio=self.ocio, context_vars=self.context_vars)
         if os.path.abspath(g.path or "") != self.output:
             _rebase_paths(g, self.output)
         g.save(self.output)
@@ -501,7 +507,7 @@ class EditSession:
 
     def export_look(self, path, state: EditState | None = None) -> str:
         """Write the section with ``state``'s parameters as a LUT file (``.clf``) by the bake."""
-        g = self.saved_graph(state)
+        g = self._apply(self.graph.copy(), state or self.state)
         g._cache = self.live._cache            # the full-size read and fit are computed already
         result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
                               ocio=self.ocio, context_vars=self.context_vars)
@@ -539,7 +545,8 @@ def _rebase_paths(graph, new_path) -> None:
         cls = registry.get(nd.op)
         for p in cls.params:
             value = nd.params.get(p.name)
+            # "${ROOT}/..." is taken for an absolute path: it is left as it is
             if isinstance(p, FilePath) and isinstance(value, str) and value \
-                    and not os.path.isabs(value):
+                    and not os.path.isabs(value) and not value.startswith("${"):
                 nd.params[p.name] = os.path.relpath(os.path.join(old, value), new)
 
