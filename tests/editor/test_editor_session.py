@@ -190,3 +190,22 @@ def test_lights_of_a_graph_with_them(lights_graph):
 def test_no_lights_without_fit_illuminants(session):
     assert session.state_dict()["lights"] is None
     assert session.light_colors() is None and session.weights_thumbnail() is None
+
+
+def test_export_look_waits_for_the_render_lock(session, tmp_path):
+    import threading
+
+    path = str(tmp_path / "locked.clf")
+    done = threading.Event()
+
+    def export():
+        session.export_look(path)
+        done.set()
+
+    with session.lock:                       # a render in progress
+        worker = threading.Thread(target=export, daemon=True)
+        worker.start()
+        assert not done.wait(3.0)            # the bake waits for it (the caches are shared)
+        assert not os.path.exists(path)
+    worker.join(120)
+    assert done.is_set() and os.path.getsize(path) > 1000

@@ -509,8 +509,9 @@ class EditSession:
         """Write the section with ``state``'s parameters as a LUT file (``.clf``) by the bake."""
         g = self._apply(self.graph.copy(), state or self.state)
         g._cache = self.live._cache            # the full-size read and fit are computed already
-        result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
-                              ocio=self.ocio, context_vars=self.context_vars)
+        with self.lock:                        # the caches are shared with the renders
+            result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
+                                  ocio=self.ocio, context_vars=self.context_vars)
         return result.path
 
 
