@@ -93,3 +93,19 @@ def test_bake_is_silent_but_for_errors_when_quiet(tmp_path, capsys):
     assert main(["bake", str(path), "--from", "ev", "--to", "nope", "-o", str(out),
                  "--quiet"]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, prog, what", [
+    (["render", "g.json", "--bogus"], "trinodes render", "unrecognized arguments: --bogus"),
+    (["render"], "trinodes render", "the following arguments are required: graph"),
+    (["fit", "a.png", "-k", "many"], "trinodes fit", "argument -k"),
+    (["nosuch"], "trinodes", "invalid choice: 'nosuch'"),
+])
+def test_bad_arguments_are_one_line_exit_2(argv, prog, what, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "usage:" not in err
+    assert err.startswith(f"{prog}: error: ") and what in err
+    assert err.endswith(f"(see '{prog} --help')\n")

@@ -42,6 +42,7 @@ from .options import (
     EXIT_OK,
     EXIT_STATUSES,
     EXIT_TERMINATED,
+    OneLineParser,
     add_common_args,
     add_log_args,
     log_streams,
@@ -87,7 +88,7 @@ def _epilog() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command, in plain text."""
-    parser = argparse.ArgumentParser(prog="trinodes", description=DESCRIPTION, epilog=_epilog(),
+    parser = OneLineParser(prog="trinodes", description=DESCRIPTION, epilog=_epilog(),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"trinodes {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",

@@ -9,7 +9,8 @@ What the commands read from their arguments in the same way: the flags every com
 (``plot``, ``compare``), the colour flags, the colour context and the PNG output check; and the
 exit statuses of every command.
 
-Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
+Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :class:`OneLineParser`,
+:func:`add_common_args`,
 :func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,
 :func:`add_graph_args`, :func:`context_vars`,
 :func:`load_graph`, :func:`expand_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
@@ -32,7 +33,8 @@ from ..errors import ImageIOError, Issue, TrinodesError, ValidationError
 from ..progress import LOG_LEVELS, Log
 
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
-           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_log_args", "command_log",
+           "EXIT_TERMINATED", "EXIT_STATUSES", "OneLineParser", "add_common_args", "add_log_args",
+           "command_log",
            "log_streams", "colour_setup", "add_graph_args", "context_vars",
            "load_graph", "expand_graph", "add_colour_args",
            "positive", "color_context", "check_picture_output"]
@@ -49,6 +51,43 @@ EXIT_STATUSES = {
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
     EXIT_TERMINATED: "terminated (SIGTERM, as a render farm cancels)",
 }
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr, ``PROG: error: MESSAGE (see PROG
+    --help)``, and exit status 2 (:data:`EXIT_BAD_INPUT`); its sub-command parsers are of this
+    class too, and arguments left over name the command they were given to.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> parser = OneLineParser(prog="trinodes")
+    >>> _ = parser.add_subparsers(dest="command").add_parser("render")
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err), contextlib.suppress(SystemExit):
+    ...     parser.parse_args(["render", "--bogus"])
+    >>> print(err.getvalue(), end="")
+    trinodes render: error: unrecognized arguments: --bogus (see 'trinodes render --help')
+    """
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+    def parse_args(self, args=None, namespace=None):
+        args, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self._command_parser(args).error(f"unrecognized arguments: {' '.join(extras)}")
+        return args
+
+    def _command_parser(self, args):
+        """The parser of the sub-command ``args`` names (else this one)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(args, action.dest, None))
+                if chosen is not None:
+                    return chosen._command_parser(args) \
+                        if isinstance(chosen, OneLineParser) else chosen
+        return self
 
 
 def add_common_args(parser) -> None:
