@@ -205,3 +205,31 @@ def test_a_graph_too_big_for_jpeg_exif_is_left_out(tmp_path, ctx):
     assert "trinodes:graph" not in ours and ours["trinodes:graphOmitted"].startswith("70000")
     assert ours["trinodes:ColorSpace"] == "sRGB Encoded Rec.709 (sRGB)"
     read_image(path, ctx)                                   # still a valid JPEG
+
+
+@pytest.mark.parametrize("bit_depth", ["float", "uint16"])
+def test_linear_dpx_we_wrote_reads_back_without_a_tag_warning(tmp_path, ctx, bit_depth):
+    # DPX holds a transfer curve, no primaries: OIIO reads its ACEScg file as linear Rec.709;
+    # trinodes:ColorSpace (its user data) says which linear space it is, with no warning
+    img = Image(_smooth(), "ACEScg")
+    path = tmp_path / "lin.dpx"
+    write_image(img, path, ctx, colorspace="ACEScg", bit_depth=bit_depth)  # no Software
+    assert _spec(path).get_string_attribute("oiio:ColorSpace") == "lin_rec709_scene"
+    messages = []
+    back = read_image(path, ctx, to_working=False, warn=messages.append)
+    assert back.colorspace == "ACEScg" and messages == []
+    np.testing.assert_allclose(back.rgb, img.rgb, atol=1e-6 if bit_depth == "float" else 1e-4)
+
+
+def test_dpx_tags_that_do_disagree_still_warn(tmp_path, ctx):
+    path = tmp_path / "lin.dpx"
+    write_image(Image(_smooth(), "Linear Rec.709 (sRGB)"), path, ctx, bit_depth="float",
+                colorspace="Linear Rec.709 (sRGB)")
+    data = path.read_bytes()
+    old = b'"trinodes:ColorSpace": "Linear Rec.709 (sRGB)"'
+    new = b'"trinodes:ColorSpace": "ACEScct"'
+    assert old in data
+    path.write_bytes(data.replace(old, new.ljust(len(old))))  # a log space in a linear DPX
+    messages = []
+    assert read_image(path, ctx, to_working=False, warn=messages.append).colorspace == "ACEScct"
+    assert len(messages) == 1 and "disagree" in messages[0]

@@ -326,6 +326,13 @@ def _written_by_trinodes(spec) -> bool:
     return spec.get_string_attribute("Software", "").startswith("trinodes")
 
 
+def _dpx_linear(path, ctx, tagged, trinodes) -> bool:
+    """Whether the tags agree as far as a DPX file can say: its header holds a transfer curve,
+    no primaries, so OIIO reads any linear DPX (ours in ACEScg too) as linear Rec.709."""
+    return (os.path.splitext(os.fspath(path))[1].lower() == ".dpx" and ctx.is_linear(trinodes)
+            and tagged == ctx.map_interop_name("lin_rec709_scene"))
+
+
 def _tag_warning(path, spec, ctx, space) -> str | None:
     """The one warning about a file's colour-space tags, or ``None`` when they agree."""
     tag = spec.get_string_attribute("oiio:ColorSpace", "")
@@ -338,7 +345,8 @@ def _tag_warning(path, spec, ctx, space) -> str | None:
         return f"colour space tag {tag!r} is not in config {ctx.config_name}; using {space!r}"
     # a file trinodes wrote records its space in trinodes:ColorSpace; its oiio:ColorSpace is
     # only what the format could hold
-    if tagged and trinodes and tagged != trinodes and not _written_by_trinodes(spec):
+    if tagged and trinodes and tagged != trinodes and not _written_by_trinodes(spec) \
+            and not _dpx_linear(path, ctx, tagged, trinodes):
         return (f"trinodes:ColorSpace {trinodes!r} and oiio:ColorSpace {tag!r} disagree; "
                 f"using trinodes:ColorSpace {trinodes!r}")
     return None
