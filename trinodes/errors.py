@@ -68,11 +68,13 @@ class StructureError(TrinodesError):
 
 
 class NodeError(TrinodesError):
-    """A node failed on its inputs at render time (named node, plain message)."""
+    """A node failed on its inputs at render time (named node, plain message; ``field``: the
+    parameter it is about, named as validation names it: ``/nodes/NODE/params/FIELD``)."""
 
-    def __init__(self, node: str, message: str):
+    def __init__(self, node: str, message: str, field: str | None = None):
         self.node = node
-        super().__init__(f"/nodes/{node}: {message}")
+        where = f"/nodes/{node}" + (f"/params/{field}" if field else "")
+        super().__init__(f"{where}: {message}")
 
 
 class FrameError(TrinodesError):

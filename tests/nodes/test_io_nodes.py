@@ -167,3 +167,43 @@ def test_structure_layer_mask_written_and_read_back(tmp_path, channel):
     image = back.evaluate("m")
     assert image.colorspace == "Raw"                        # tagged as data, never converted
     assert np.array_equal(image.pixels[..., 0], mask)
+
+
+def _aov_graph(tmp_path, out, **write):
+    """An EXR plate with an AOV (``Z``) and alpha, graded and written to ``out``."""
+    px = np.random.default_rng(4).random((6, 8, 5)).astype(np.float32)
+    write_raw(tmp_path / "plate.exr", px, ["R", "G", "B", "A", "Z"])
+    g = Graph(path=str(tmp_path / "g.json"))
+    g.add("src", "read", path="plate.exr")
+    g.add("cc", "exposure", inputs={"image": "src"}, stops=0.5)
+    g.add("out", "write", inputs={"image": "cc"}, path=out, **write)
+    g.save(g.path)
+    return g
+
+
+@pytest.mark.parametrize("ext", [".png", ".jpg", ".dpx"])
+def test_extra_channels_are_never_lost_silently(tmp_path, capsys, ext):
+    g = _aov_graph(tmp_path, f"out{ext}")
+    assert main(["validate", g.path]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "/nodes/out/params/path" in err and f"out{ext}" in err
+    assert "channels Z would be lost" in err and "EXR or TIFF" in err and "plate.exr" in err
+    assert main(["render", g.path, "--quiet"]) == 2                 # refused before any pixel
+    assert "channels Z would be lost" in capsys.readouterr().err
+    assert not (tmp_path / f"out{ext}").exists()
+    with pytest.raises(NodeError, match="channels Z would be lost"):
+        g.render()                                                  # the render's own check
+
+
+def test_extra_channels_drop_writes_colour_and_alpha(tmp_path):
+    g = _aov_graph(tmp_path, "out.png", extra_channels="drop")
+    g.render()
+    spec = oiio.ImageInput.open(str(tmp_path / "out.png")).spec()
+    assert list(spec.channelnames) == ["R", "G", "B", "A"]
+    g = _aov_graph(tmp_path, "out.exr", extra_channels="drop")      # in EXR too: asked for
+    g.render()
+    assert list(oiio.ImageInput.open(str(tmp_path / "out.exr")).spec().channelnames) == [
+        "R", "G", "B", "A"]
+    g = _aov_graph(tmp_path, "all.exr")
+    g.render()
+    assert "Z" in oiio.ImageInput.open(str(tmp_path / "all.exr")).spec().channelnames

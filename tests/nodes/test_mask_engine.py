@@ -171,3 +171,21 @@ def test_streamed_chain_with_a_mask_equals_the_whole_frame(tmp_path):
     frame, streamed = (oiio.ImageBuf(str(tmp_path / f)).get_pixels(oiio.FLOAT)
                        for f in ("frame.exr", "strips.exr"))
     assert same_bits(streamed, frame)
+
+
+def test_validation_finds_a_mask_channel_the_mask_file_lacks(tmp_path):
+    from trinodes.engine.validate import missing_file_issues
+    from trinodes.errors import ValidationError
+
+    matte = np.zeros((8, 10, 3), np.float32)
+    g = masked_graph(tmp_path, matte, mask_channel="G")
+    assert missing_file_issues(g) == []
+    g = masked_graph(tmp_path, matte, mask_channel="alpha")
+    issues = [str(i) for i in missing_file_issues(g)]
+    assert issues == [f"/nodes/masked/params/mask_channel: 'alpha' is not a channel of the mask "
+                      f"image from '{tmp_path / 'matte.exr'}' (channels R, G, B)"]
+    g.add("graded", "exposure", inputs={"image": "matte"}, stops=1.0)   # through a point op
+    g.nodes["masked"].inputs["mask"] = "graded"
+    assert [i.location for i in missing_file_issues(g)] == ["/nodes/masked/params/mask_channel"]
+    with pytest.raises(ValidationError, match="mask_channel: 'alpha' is not a channel"):
+        g.render(targets=["masked"], check_files=True)                  # before any pixel

@@ -488,7 +488,8 @@ def _open_input(path, part):
 
 
 def probe_image(path, part=None) -> tuple:
-    """Open an image file's header (no pixels): ``(width, height, channels)``.
+    """Open an image file's header (no pixels): ``(width, height, channel names)``, the names
+    as the image read from it has them (grey replicated into ``R, G, B``, alpha fourth).
 
     Cheap checks of the rest of the file find a truncated JPEG, PNG, EXR or DPX file
     (:func:`trinodes.color.integrity.truncation`).
@@ -512,7 +513,7 @@ def probe_image(path, part=None) -> tuple:
     problem = truncation(path)
     if problem:
         raise ImageIOError(f"{path}: {problem}")
-    return spec.width, spec.height, spec.nchannels
+    return spec.width, spec.height, _layout(spec).channels
 
 
 class StripReader:

@@ -6,7 +6,7 @@ One way to define a node, used by the built-in nodes and by plugins alike: a cla
 name, typed input and output ports, typed parameters and a docstring, and one method that computes.
 
 Public API: :class:`Input`, :class:`Output`, :class:`Node`, :class:`ColorNode`,
-:class:`RenderContext`.
+:class:`RenderContext`, :class:`Known`.
 
 A :class:`ColorNode` is a *point operator*: it maps unpremultiplied colour pixels ``(..., 3)`` to
 new ones, and the engine does the rest (colour space of the input, alpha, extra channels, masks and
@@ -36,7 +36,7 @@ from .kinds import IMAGE, MASK
 from .params import Bool, Float, Params, String
 from .pixels import run_color_node
 
-__all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS"]
+__all__ = ["Input", "Output", "Node", "ColorNode", "RenderContext", "MASK_PARAMS", "Known"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,15 @@ MASK_PARAMS = (
 )
 MASK_INPUT = Input("mask", MASK, optional=True,
                    doc="Where to apply the node (a mask, or an image's channel).")
+
+
+@dataclass(frozen=True)
+class Known:
+    """What an input is known to be before any pixel is read (:meth:`Node.check_known`): the
+    ``value`` (an image's channel names, a structure) and ``source``, the file it comes from."""
+
+    value: object
+    source: str
 
 
 @dataclass
@@ -111,6 +120,9 @@ class Node:
     maskable: bool = False
     disk_cache: bool = False  # store outputs in a --cache folder (small, expensive results)
     category: str = "other"
+    #: The image input whose channels (alpha and extra channels) the first output has, as they
+    #: are, or None: the checks before any pixel is read (:meth:`check_known`) look through it.
+    channels_from: str | None = None
 
     # -- declaration ---------------------------------------------------------------------------
     @classmethod
@@ -171,9 +183,23 @@ class Node:
         file's header reads); run by ``trinodes validate`` and ``render``, not by every render."""
         return []
 
+    def check_known(self, params: dict, where: str, known: dict) -> list:
+        """Checks against what the node's inputs are known to be before any pixel is read:
+        ``{port: Known}`` (only the ports known): an image's channel names (from the header of
+        the file it comes from), a structure read from a file (:meth:`known_output`); run with
+        :meth:`check_files` by ``trinodes validate`` and ``render``."""
+        return []
+
+    def known_output(self, p, ctx, known: dict):
+        """What the node's first output is known to be before any pixel is read, from a small
+        file it reads or from its inputs' ``known`` values (``{port: value}``), or ``None``.
+        Image sources need not: their channels come from :meth:`probe`."""
+        return None
+
     def probe(self, p, ctx):
         """The header of the file a source reads, without its pixels: ``(width, height,
-        channels)``, or ``None`` for a node that reads no image file. Called at most once a
+        channels)`` (the channel names of the image it gives), or ``None`` for a node that reads
+        no image file. Called at most once a
         render, while planning (file checks, the streaming decision); raises
         :class:`~trinodes.errors.TrinodesError` when the file is missing or does not read."""
         return None
@@ -215,6 +241,7 @@ class ColorNode(Node):
     maskable = True
     working_space = False
     category = "colour"
+    channels_from = "image"
 
     @classmethod
     def all_params(cls) -> tuple:

@@ -25,7 +25,7 @@ from ..frames import expand_frame, has_frame_pattern
 from ..names import did_you_mean
 from . import registry
 from .kinds import accepts
-from .node import RenderContext
+from .node import Known, RenderContext
 from .params import FilePath
 from .refs import parse_ref
 
@@ -150,13 +150,16 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
     structure and CDL files), that do not exist, whose header does not read (the node's
     :meth:`~trinodes.engine.node.Node.probe`), or that its
-    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable. Paths holding a frame
+    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable; and what the
+    nodes' :meth:`~trinodes.engine.node.Node.check_known` find against what their inputs are
+    known to be (a ``mask_channel`` the mask lacks, here). Paths holding a frame
     pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
     them, except frame patterns when ``frame`` is given (a shot checks each frame's files).
     ``probe(name)``: the node's header (a render's :meth:`Plan.header
     <trinodes.engine.plan.Plan.header>`, which keeps it); by default the node's own probe.
     ``classes``: the graph's :func:`node_classes`, when the caller has them."""
     classes = node_classes(graph) if classes is None else classes
+    probe = probe or _own_probe(graph, classes, frame)
     issues, missing, probed = [], set(), {}
     for name, where, param, value, path in _file_params(graph, classes, names):
         if not param.must_exist:
@@ -175,23 +178,99 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
         if where is None or name in missing:
             continue
         try:
-            (probe or _own_probe(graph, classes, frame))(name)
+            probe(name)
         except TrinodesError as exc:
             issues.append(Issue(where, str(exc)))
+    found = _Known(graph, classes, probe, frame)
     for name, nd in graph.nodes.items():
         cls = classes[name]
         if cls is not None and name not in missing and (names is None or name in names):
-            issues += cls().check_files(cls.resolve(nd.params).values, f"/nodes/{name}",
-                                        graph.base_dir)
+            params = cls.resolve(nd.params).values
+            issues += cls().check_files(params, f"/nodes/{name}", graph.base_dir)
+            known = {port: value for port, ref in nd.inputs.items()
+                     if (value := found.of(ref)) is not None}
+            if known:
+                issues += _mask_channel_issues(cls, params, f"/nodes/{name}", known)
+                issues += cls().check_known(params, f"/nodes/{name}", known)
     return issues
 
 
 def _own_probe(graph, classes, frame):
+    headers = {}
+
     def probe(name):
-        nd, cls = graph.nodes[name], classes[name]
-        ctx = RenderContext(None, graph.base_dir, name, frame, graph=graph)
-        return cls().probe(cls.resolve(nd.params), ctx)
+        if name not in headers:     # the file checks and the channel checks open it once
+            nd, cls = graph.nodes[name], classes[name]
+            ctx = RenderContext(None, graph.base_dir, name, frame, graph=graph)
+            try:
+                headers[name] = cls().probe(cls.resolve(nd.params), ctx)
+            except TrinodesError as exc:
+                headers[name] = exc
+        if isinstance(headers[name], TrinodesError):
+            raise headers[name]
+        return headers[name]
     return probe
+
+
+class _Known:
+    """What the value at a reference is known to be before any pixel is read
+    (:class:`~trinodes.engine.node.Known`, or ``None``): an image source's channels from its
+    header (the node's probe), through the nodes that keep an input's channels
+    (:attr:`~trinodes.engine.node.Node.channels_from`); else the node's
+    :meth:`~trinodes.engine.node.Node.known_output` from its inputs' known values."""
+
+    def __init__(self, graph, classes, probe, frame):
+        self.graph, self.classes, self.probe, self.frame, self.known = graph, classes, probe, \
+            frame, {}
+
+    def of(self, ref):
+        name, port = parse_ref(ref)
+        cls = self.classes.get(name)
+        if cls is None or not cls.outputs or port not in (None, cls.outputs[0].name):
+            return None
+        if name not in self.known:
+            self.known[name] = None                 # a cycle finds nothing (reported elsewhere)
+            self.known[name] = self._find(name, cls)
+        return self.known[name]
+
+    def _find(self, name, cls):
+        nd = self.graph.nodes[name]
+        if cls.channels_from is not None:
+            ref = nd.inputs.get(cls.channels_from)
+            return None if ref is None else self.of(ref)
+        paths = [nd.params[p.name] for p in cls.all_params()
+                 if isinstance(p, FilePath) and p.must_exist and nd.params.get(p.name)]
+        source = paths[0] if paths else f"node {name!r}"
+        try:
+            header = self.probe(name)
+        except TrinodesError:                       # reported by the file checks
+            return None
+        if header is not None:
+            return Known(tuple(header[2]), source) if isinstance(header[2], tuple) else None
+        inputs = {port: found for port, ref in nd.inputs.items()
+                  if (found := self.of(ref)) is not None}
+        ctx = RenderContext(None, self.graph.base_dir, name, self.frame, graph=self.graph)
+        try:
+            value = cls().known_output(cls.resolve(nd.params), ctx,
+                                       {port: k.value for port, k in inputs.items()})
+        except TrinodesError:                       # the render reports it, with its node
+            return None
+        if value is None:
+            return None
+        sources = {k.source for k in inputs.values()}
+        return Known(value, sources.pop() if len(sources) == 1 and not paths else source)
+
+
+def _mask_channel_issues(cls, params, where, known) -> list:
+    """A ``mask_channel`` that the image on the ``mask`` input does not have."""
+    channel = params.get("mask_channel") if cls.maskable else None
+    if not channel or "mask" not in known:
+        return []
+    names = known["mask"].value
+    if not isinstance(names, tuple) or channel in names:
+        return []
+    return [Issue(f"{where}/params/mask_channel", f"{channel!r} is not a channel of the mask "
+                  f"image from '{known['mask'].source}' (channels {', '.join(names)})")]
 
 
 def _node_issues(graph, name, nd, ctx, classes) -> list:

@@ -12,8 +12,11 @@ Public API (ops): ``read``, ``write``.
 
 from __future__ import annotations
 
+import dataclasses
+import os
+
 from ..color.image import Mask
-from ..color.io import StripReader, StripWriter, check_output, probe_image, read_image
+from ..color.io import FORMATS, StripReader, StripWriter, check_output, probe_image, read_image
 from ..color.provenance import provenance
 from ..engine import (
     IMAGE,
@@ -30,12 +33,12 @@ from ..engine import (
     register,
 )
 from ..engine.pixels import premultiply, unpremultiply
-from ..errors import ImageIOError, Issue
+from ..errors import ImageIOError, Issue, NodeError
 from ..files import file_identity
 from ..frames import frame_path
 from .display import display_view_problems
 
-__all__ = ["Read", "Write", "frame_file"]
+__all__ = ["Read", "Write", "frame_file", "extra_channels"]
 
 
 def frame_file(p, ctx) -> str:
@@ -104,6 +107,29 @@ def _depth(value):
 _DEPTHS = ("auto", "uint8", "uint16", "half", "float")
 
 
+def extra_channels(channels) -> tuple:
+    """The channels of an image beyond its colour (the first three) and alpha (``A``).
+
+    Examples
+    --------
+    >>> extra_channels(("R", "G", "B", "A", "Z", "N.x"))
+    ('Z', 'N.x')
+    """
+    return tuple(c for c in channels[3:] if c != "A")
+
+
+def _lost_channels(path, channels) -> str | None:
+    """What a file ``path`` would lose of the image's ``channels`` (a format without extra
+    channels: PNG, JPEG, DPX), or None."""
+    fmt = FORMATS.get(os.path.splitext(path)[1].lower())
+    extras = extra_channels(channels)
+    if fmt is None or fmt.extra_channels or not extras:
+        return None
+    kept = "R, G, B" + (", A" if fmt.alpha else "")
+    return (f"{path!r}: {fmt.name} holds only {kept}: channels {', '.join(extras)} would be "
+            "lost; write EXR or TIFF, or set extra_channels: drop")
+
+
 @register
 class Write(Node):
     """Write an image file atomically (temporary file beside the target, then rename).
@@ -117,7 +143,10 @@ class Write(Node):
     sets the colour and alpha channels, ``aov_bit_depth`` the other channels of an EXR. Data
     channels (``Z``, ``id*``, ``crypto*`` and ``data_channels``) are never converted or rounded.
     An image read from one part of a multi-part EXR gets the file's other parts copied through
-    bit for bit (``other_parts: keep``). A mask is written as a one-channel data file
+    bit for bit (``other_parts: keep``). Channels beyond colour and alpha (AOVs, ``Z``, data)
+    are kept (``extra_channels: keep``): an error, before any pixel is read where the headers
+    tell, for PNG, JPEG and DPX, which cannot hold them; ``drop`` writes colour and alpha only.
+    A mask is written as a one-channel data file
     (``channel_name``). Every file records its colour space (``oiio:ColorSpace`` where the format
     holds it, ``trinodes:ColorSpace`` always) and the render's provenance: the OCIO config
     resolved, working space, context variables, versions, the graph and the frame, with
@@ -145,6 +174,9 @@ class Write(Node):
                       "crypto*."),
         Choice("other_parts", "keep", choices=("keep", "drop"),
                doc="The other parts of the multi-part EXR the image was read from."),
+        Choice("extra_channels", "keep", choices=("keep", "drop"),
+               doc="Channels beyond colour and alpha: keep them (PNG, JPEG and DPX cannot: an "
+                   "error), or drop them (write colour and alpha only)."),
         String("channel_name", "Y", doc="Channel of the file when a mask is written."),
         String("display", "", doc="Write through this display of the config (its default view "
                "unless view is given); excludes colorspace."),
@@ -162,6 +194,14 @@ class Write(Node):
             problems["channel_name"] = "expected a channel name"
         problems.update(_display_problems(params, ctx))
         return [Issue(f"{where}/params/{field}", message) for field, message in problems.items()]
+
+    def check_known(self, params, where, known):
+        image = known.get("image")
+        if params["extra_channels"] != "keep" or image is None:
+            return []
+        lost = _lost_channels(params["path"], image.value)
+        return [] if lost is None else [Issue(f"{where}/params/path", f"{lost} (image from "
+                                                                       f"'{image.source}')")]
 
     @staticmethod
     def _metadata(ctx, image) -> dict:
@@ -189,19 +229,25 @@ class Write(Node):
         return {}
 
     def stream_writer(self, inputs, p, ctx, first_strip, width, height):
+        channels = first_strip.channels
+        if p.extra_channels == "drop":
+            channels = tuple(c for c in channels if c not in extra_channels(channels))
+        elif (lost := _lost_channels(p.path, channels)) is not None:
+            raise NodeError(ctx.node, lost, field="path")        # never lost silently
         x, y = first_strip.data_window[:2]
         colorspace, source, to_display = p.colorspace, first_strip.colorspace, None
         if p.display or p.view:
             colorspace = source = ctx.color.display_space(p.display or None, p.view or None)
             to_display = ctx.color.display_processor(first_strip.colorspace, p.display or None,
                                                      p.view or None)
-        writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, first_strip.channels,
+        writer = StripWriter(frame_file(p, ctx), ctx.color, width, height, channels,
                              colorspace, _depth(p.bit_depth), p.compression or None,
                              self._metadata(ctx, first_strip), (x, y, width, height),
                              first_strip.display_window, source,
                              _depth(p.aov_bit_depth), tuple(p.data_channels),
                              first_strip.origin, p.other_parts, ctx.warn)
-        return _Recorded(writer, ctx, to_display, source)
+        return _Recorded(writer, ctx, to_display, source,
+                         None if channels == first_strip.channels else channels)
 
 
 def _display_problems(params, ctx) -> dict:
@@ -216,17 +262,23 @@ def _display_problems(params, ctx) -> dict:
 
 class _Recorded:
     """A strip writer that records its path in the render's list of written files on success;
-    with ``to_display`` (a display/view processor), the strips go through it first."""
+    with ``to_display`` (a display/view processor), the strips go through it first; with
+    ``channels``, only those channels of each strip are written."""
 
-    def __init__(self, writer, ctx, to_display=None, display_space=None):
+    def __init__(self, writer, ctx, to_display=None, display_space=None, channels=None):
         self.writer, self.ctx = writer, ctx
         self.to_display, self.display_space = to_display, display_space
+        self.channels = channels
 
     def __enter__(self):
         self.writer.__enter__()
         return self
 
     def write(self, strip):
+        if self.channels is not None:
+            keep = [strip.channels.index(c) for c in self.channels]
+            strip = dataclasses.replace(strip, pixels=strip.pixels[..., keep],
+                                        channels=self.channels)
         if self.to_display is not None:
             rgb = self.ctx.color.apply(self.to_display, unpremultiply(strip.rgb, strip.alpha)
                                        if strip.alpha is not None else strip.rgb)

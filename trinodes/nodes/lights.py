@@ -225,6 +225,7 @@ class _LightsNode(Node):
 
     category = "lights"
     maskable = True
+    channels_from = "image"
     inputs = (Input("image", IMAGE), Input("lights", LIGHTS),
               Input("weights", IMAGE, doc="fit_illuminants' weights (channels w0..)."))
     outputs = (Output("image", IMAGE),)
