@@ -306,3 +306,48 @@ def test_merge_is_refused_in_track_mode():
     with pytest.raises(ValidationError, match=r"/nodes/fit/params/merge: merge changes the number "
                                               r"of triangles"):
         g.check()
+
+
+def _edited_structure_graph(tmp_path, edits, fitted=False):
+    from graph_files import write_graph
+
+    Structure((0, 0, 0), (1, 1, 1), [[0.8, 0.3, 0.1], [0.1, 0.3, 0.8]],
+              names=["warm", "cool"]).save(str(tmp_path / "s.json"))
+    structure = ({"op": "fit_structure", "inputs": {"image": "src"}, "params": {"k": 2}}
+                 if fitted else {"op": "read_structure", "params": {"path": "s.json"}})
+    return write_graph(tmp_path / "g.json", {
+        "src": {"op": "pattern", "params": {"kind": "hue_sweep", "width": 16, "height": 8}},
+        "s": structure,
+        "edit": {"op": "edit_structure", "inputs": {"structure": "s"}, "params": {"edits": edits}},
+        "more": {"op": "edit_structure", "inputs": {"structure": "edit"},
+                 "params": {"edits": [{"triangle": "cool", "rotate_deg": 5}]}},
+        "rec": {"op": "recolor", "inputs": {"image": "src", "source": "s", "target": "more"}},
+        "out": {"op": "write", "inputs": {"image": "rec"}, "params": {"path": "out.exr"}}})
+
+
+def test_validate_finds_a_triangle_out_of_range_of_a_structure_file(tmp_path, capsys):
+    from trinodes.cli import main
+
+    good = _edited_structure_graph(tmp_path, [{"triangle": 1, "rotate_deg": 10}])
+    assert main(["validate", str(good)]) == 0
+    capsys.readouterr()
+    bad = _edited_structure_graph(tmp_path, [{"triangle": 5, "rotate_deg": 10}])
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(bad) in err and "/nodes/edit/params/edits" in err
+    assert "index 5 out of range for k=2" in err and "s.json" in err
+    assert main(["render", str(bad), "--quiet"]) == 2           # refused before any pixel
+    assert "/nodes/edit/params/edits" in capsys.readouterr().err
+    assert not (tmp_path / "out.exr").exists()
+
+
+def test_a_triangle_out_of_range_of_a_fit_is_a_one_line_render_error(tmp_path, capsys):
+    from trinodes.cli import main
+
+    bad = _edited_structure_graph(tmp_path, [{"triangle": 5, "rotate_deg": 10}], fitted=True)
+    assert main(["validate", str(bad)]) == 0                   # k is known once fitted
+    capsys.readouterr()
+    assert main(["render", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and str(bad) in err
+    assert "/nodes/edit/params/edits" in err and "index 5 out of range for k=2" in err

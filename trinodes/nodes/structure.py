@@ -39,7 +39,7 @@ from ..engine import (
     register,
 )
 from ..engine.pixels import mask_weight, unpremultiply
-from ..errors import Issue, StructureError
+from ..errors import Issue, NodeError, StructureError
 from ..files import file_identity
 from ..method.edit import edit_structure
 from ..method.names import vertex_names
@@ -306,6 +306,9 @@ class ReadStructure(Node):
         structure.validate("target")
         return {"structure": check_structure_space(structure, ctx)}
 
+    def known_output(self, p, ctx, known):
+        return Structure.load(ctx.path(p.path))     # a small file: its k and names
+
 
 @register
 class WriteStructure(Node):
@@ -346,7 +349,27 @@ class EditStructure(Node):
     def compute(self, inputs, p, ctx):
         if not p.edits:  # the default passes the structure on as it is
             return {"structure": inputs["structure"]}
-        return {"structure": edit_structure(inputs["structure"], p.edits)}
+        try:
+            return {"structure": edit_structure(inputs["structure"], p.edits)}
+        except StructureError as exc:   # k known once fitted: the field, as validation names it
+            raise NodeError(ctx.node, str(exc), field="edits") from exc
+
+    def known_output(self, p, ctx, known):
+        structure = known.get("structure")
+        return None if structure is None else edit_structure(structure, p.edits)
+
+    def check_known(self, params, where, known):
+        """Edits that do not apply to a structure read from a file (an index out of range, an
+        unknown name), before any pixel is read."""
+        structure = known.get("structure")
+        if structure is None:
+            return []
+        try:
+            edit_structure(structure.value, params["edits"])
+        except StructureError as exc:
+            return [Issue(f"{where}/params/edits", f"{exc} (the structure of '{structure.source}'"
+                                                   f", {structure.value.k} triangles)")]
+        return []
 
 
 @register
