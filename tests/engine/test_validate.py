@@ -1,5 +1,7 @@
 """Every validation error of a graph file, each with its location."""
 
+import json
+
 import pytest
 
 from trinodes.engine.graph import Graph
@@ -199,3 +201,18 @@ def test_a_frame_pattern_in_another_spelling_is_the_same_file(tmp_path):
     issues = [str(i) for i in graph.validate()]
     assert any(i.startswith("/nodes/out/params/path: 'plate.%04d.exr' is the file node 'src' "
                             "reads") for i in issues), issues
+
+
+def test_an_output_that_is_an_existing_folder_is_named(tmp_path, capsys):
+    from trinodes.cli import main
+
+    (tmp_path / "out.exr").mkdir()
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(base(src=SRC, out={"op": "write", "inputs": {"image": "src"},
+                                                  "params": {"path": "out.exr"}})))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"trinodes: error: {path}: /nodes/out/params/path: 'out.exr' is an existing "
+                   f"folder, not a file name (in {tmp_path})\n")
+    assert main(["render", str(path), "--quiet"]) == 2
+    assert "'out.exr' is an existing folder" in capsys.readouterr().err

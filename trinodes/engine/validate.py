@@ -6,8 +6,9 @@ Every problem of a graph is collected before any pixel is read, each with its lo
 (``/nodes/cc/params/to``): unknown ops (with close matches), unknown, missing or ill-typed
 parameters, unknown colour spaces, missing inputs, dangling references, inputs of the wrong kind,
 cycles, and two outputs (or an output and an input) naming the same file. Input files that do not
-exist are reported by :func:`missing_file_issues` (the command line checks them before a single
-render; a shot render leaves them to each frame, which may be skipped).
+exist (and outputs that are existing folders) are reported by :func:`missing_file_issues` (the
+command line checks them before a single render; a shot render leaves them to each frame, which
+may be skipped).
 
 Public API: :func:`validate_graph`, :func:`missing_file_issues`, :func:`render_nodes`,
 :func:`color_context_for`, :func:`build_dag`, :func:`node_classes`.
@@ -150,9 +151,9 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     """Issues for the input files of the graph, or of its nodes ``names`` (``read`` paths,
     structure and CDL files), that do not exist, whose header does not read (the node's
     :meth:`~trinodes.engine.node.Node.probe`), or that its
-    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable; and what the
-    nodes' :meth:`~trinodes.engine.node.Node.check_known` find against what their inputs are
-    known to be (a ``mask_channel`` the mask lacks, here). Paths holding a frame
+    :meth:`~trinodes.engine.node.Node.check_files` finds unreadable; for outputs that are
+    existing folders; and what the nodes' :meth:`~trinodes.engine.node.Node.check_known` find
+    against what their inputs are known to be (a ``mask_channel`` the mask lacks, here). Paths holding a frame
     pattern or a variable (``#``, ``@``, ``%``, ``$``) are left to the render, which resolves
     them, except frame patterns when ``frame`` is given (a shot checks each frame's files).
     ``probe(name)``: the node's header (a render's :meth:`Plan.header
@@ -162,6 +163,9 @@ def missing_file_issues(graph, names=None, probe=None, frame=None, classes=None)
     probe = probe or _own_probe(graph, classes, frame)
     issues, missing, probed = [], set(), {}
     for name, where, param, value, path in _file_params(graph, classes, names):
+        if param.output and os.path.isdir(path):
+            issues.append(Issue(where, f"'{value}' is an existing folder, not a file name"
+                                + ("" if os.path.isabs(value) else f" (in {graph.base_dir})")))
         if not param.must_exist:
             continue
         if frame is not None and has_frame_pattern(value) and "$" not in value:
