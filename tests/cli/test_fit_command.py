@@ -43,3 +43,26 @@ def test_a_bad_k_is_a_usage_error(capsys):
         main(["fit", os.path.join(DATA, "pigs.jpg"), "-k", "many"])
     assert exc.value.code == 2
     assert "expected a number of triangles or auto, got 'many'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, line", [
+    (["-k", "0"], "trinodes: error: -k: 0 is below the minimum 1\n"),
+    (["--white", "0,0,0"], "trinodes: error: --white: degenerate illuminant axis: "
+                           "|white - black| = 0\n"),
+    (["--colorspace", "nope"], "trinodes: error: --colorspace: unknown colour space 'nope'"),
+    (["--working-space", "ACEScct"], "trinodes: error: --working-space: 'ACEScct' is not a "
+                                     "scene-linear colour space"),
+    (["--mask", "missing.png"], "trinodes: error: --mask: "),
+])
+def test_errors_name_the_options_not_the_graph_it_builds(tmp_path, capsys, args, line):
+    image = os.path.join(DATA, "pigs.jpg")
+    assert main(["fit", image, *args, "-o", str(tmp_path / "s.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(line) and err.count("\n") == 1 and "/nodes/" not in err
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_a_missing_image_is_named_as_given(tmp_path, capsys):
+    missing = str(tmp_path / "missing.png")
+    assert main(["fit", missing, "-o", str(tmp_path / "s.json")]) == 2
+    assert capsys.readouterr().err == f"trinodes: error: {missing}: no such image file\n"

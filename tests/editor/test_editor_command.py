@@ -73,3 +73,24 @@ def test_graph_variables_expand_as_for_render_and_save_keeps_them(photo_path, tm
     saved = json.loads(open(graph_path).read())
     assert saved["nodes"]["src"]["params"]["path"] == "${SHOT}.png"   # written as it was
     assert saved["nodes"]["fit"]["params"]["k"] == 2
+
+
+def test_errors_of_an_image_name_the_options(photo_path, tmp_path):
+    import pytest
+
+    from trinodes.cli import build_parser
+    from trinodes.cli.edit import build_session
+    from trinodes.errors import ValidationError
+
+    def error(*argv):
+        with pytest.raises(ValidationError) as info:
+            build_session(build_parser().parse_args(["edit", *argv, "--no-open"]))
+        return str(info.value)
+
+    assert error(photo_path, "-k", "0") == "-k: 0 is below the minimum 1"
+    assert error(photo_path, "--set", "fit.kk=2").startswith(
+        "--set fit.kk: unknown parameter of 'fit_structure'")
+    assert error(photo_path, "-o", str(tmp_path)) == f"-o: {tmp_path} is a folder, not a graph " \
+                                                     "file name"
+    (tmp_path / "bad.png").write_text("{}")
+    assert error(str(tmp_path / "bad.png")).startswith(f"{tmp_path / 'bad.png'}: cannot read")

@@ -21,9 +21,9 @@ import os
 from ..editor.command import missing_extra, serve
 from ..editor.session import EditSession, standard_graph
 from ..engine.graph import parse_set
-from ..errors import Issue, ValidationError
+from ..errors import Issue, TrinodesError, ValidationError
 from .fit import k_value
-from .options import EXIT_OK, context_vars, expand_graph, load_graph
+from .options import EXIT_OK, context_vars, expand_graph, in_user_terms, load_graph
 
 __all__ = ["add_edit_args", "build_session", "cmd_edit"]
 
@@ -48,6 +48,8 @@ def build_session(args) -> EditSession:
     path = args.input
     if not os.path.isfile(path):
         raise ValidationError([Issue(path, "no such file")])
+    if args.output and os.path.isdir(args.output):
+        raise ValidationError([Issue("-o", f"{args.output} is a folder, not a graph file name")])
     if path.lower().endswith(".json"):
         # as render and validate load it, but save writes ${NAME} as the file has it
         written = load_graph(args, path, expand=False)
@@ -57,9 +59,25 @@ def build_session(args) -> EditSession:
         output = written.path
         if args.set:
             written = written.with_overrides(dict(parse_set(s) for s in args.set))
-    return EditSession(expand_graph(written, args), output=output,
-                       ocio=getattr(args, "ocio", None), context_vars=context_vars(args),
-                       written=written)
+    try:
+        return EditSession(expand_graph(written, args), output=output,
+                           ocio=getattr(args, "ocio", None), context_vars=context_vars(args),
+                           written=written)
+    except TrinodesError as exc:
+        if path.lower().endswith(".json"):
+            raise                         # the user's own graph: its file and node names
+        raise in_user_terms(exc, _image_terms(path, args.set)) from exc
+
+
+def _image_terms(path, sets=()) -> dict:
+    """The locations of the editor's graph for an image, as the user named them (the image,
+    ``-k``, each ``--set NODE.PARAM``)."""
+    terms = {"/nodes/src/params/path": path, "/nodes/src": None, "/nodes/fit/params/k": "-k",
+             "/nodes/fit": path}
+    for item in sets:
+        node, param = parse_set(item)[0].partition(".")[::2]
+        terms[f"/nodes/{node}/params/{param}"] = f"--set {node}.{param}"
+    return terms
 
 
 def cmd_edit(args) -> int:

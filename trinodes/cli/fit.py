@@ -6,7 +6,7 @@
 (a graph read -> fit_structure -> write_structure) and prints its vertices, hue angles and pixel
 shares.
 
-Public API: :func:`add_fit_args`, :func:`fit_graph`, :func:`cmd_fit`.
+Public API: :func:`add_fit_args`, :func:`fit_graph`, :func:`fit_terms`, :func:`cmd_fit`.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ import sys
 import numpy as np
 
 from ..engine.graph import Graph
-from .options import EXIT_OK, context_vars
+from ..errors import TrinodesError
+from .options import EXIT_OK, context_vars, in_user_terms
 
-__all__ = ["add_fit_args", "fit_graph", "cmd_fit"]
+__all__ = ["add_fit_args", "fit_graph", "fit_terms", "cmd_fit"]
 
 
 def _rgb(text: str) -> list:
@@ -79,9 +80,26 @@ def fit_graph(args):
     return g
 
 
+def fit_terms(args) -> dict:
+    """The locations of :func:`fit_graph`'s nodes, as the user named them: the options."""
+    return {"/nodes/src/params/path": "IMAGE", "/nodes/src/params/colorspace": "--colorspace",
+            "/nodes/src": None, "/nodes/matte/params/path": "--mask", "/nodes/matte": "--mask",
+            "/nodes/fit/params/k": "-k", "/nodes/fit/params/init": "--init",
+            "/nodes/fit/params/black": "--black", "/nodes/fit/params/white": "--white",
+            "/nodes/fit/params/merge": "--merge", "/nodes/fit/params/fit_extent": "--fit-extent",
+            "/nodes/fit: axis: white": "--white", "/nodes/fit: axis: black": "--black",
+            "/nodes/fit": args.image, "/nodes/out/params/path": "-o", "/nodes/out": "-o",
+            "/color: color.working_space": "--working-space", "/color/working_space":
+            "--working-space"}
+
+
 def cmd_fit(args) -> int:
     g = fit_graph(args)
-    result = g.render(ocio=args.ocio, context_vars=context_vars(args), targets=["fit", "out"])
+    try:
+        result = g.render(ocio=args.ocio, context_vars=context_vars(args),
+                          targets=["fit", "out"])
+    except TrinodesError as exc:
+        raise in_user_terms(exc, fit_terms(args)) from exc
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     s = result.outputs["fit"]["structure"]

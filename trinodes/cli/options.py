@@ -14,7 +14,7 @@ Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :class:`OneLinePar
 :func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,
 :func:`add_graph_args`, :func:`context_vars`,
 :func:`load_graph`, :func:`expand_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
-:func:`check_picture_output`.
+:func:`check_picture_output`, :func:`in_user_terms`.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", 
            "command_log",
            "log_streams", "colour_setup", "add_graph_args", "context_vars",
            "load_graph", "expand_graph", "add_colour_args",
-           "positive", "color_context", "check_picture_output"]
+           "positive", "color_context", "check_picture_output", "in_user_terms"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_SKIPPED_FRAMES = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
@@ -281,3 +281,32 @@ def check_picture_output(path, inputs=()) -> str:
             raise ImageIOError(f"{path}: -o would overwrite the input {source}; write the "
                                "picture to another file")
     return path
+
+
+# -- the commands that build their own graph ---------------------------------------------------
+def in_user_terms(exc, terms: dict) -> ValidationError:
+    """The error ``exc`` of a graph a command built itself (``fit``, ``edit IMAGE``), each line's
+    location (``/nodes/fit/params/k``) named as the user gave it (``-k``): ``terms`` maps a
+    location to a label, the longest that starts a line wins; a label ``None`` drops the
+    location (the message names the file already).
+
+    Examples
+    --------
+    >>> from trinodes.errors import NodeError
+    >>> str(in_user_terms(ValidationError([Issue("/nodes/fit/params/k", "0 is below the minimum 1")]),
+    ...                   {"/nodes/fit/params/k": "-k", "/nodes/fit": "photo.jpg"}))
+    '-k: 0 is below the minimum 1'
+    >>> str(in_user_terms(NodeError("src", "/a/photo.jpg: no such image file"), {"/nodes/src": None}))
+    '/a/photo.jpg: no such image file'
+    """
+    lines = [str(i) for i in exc.issues] if isinstance(exc, ValidationError) \
+        else str(exc).splitlines()
+    return ValidationError([Issue("", _in_user_terms(line, terms)) for line in lines])
+
+
+def _in_user_terms(line: str, terms: dict) -> str:
+    for where in sorted(terms, key=len, reverse=True):
+        if line.startswith(where + ":"):
+            rest = line[len(where) + 1:].strip()
+            return f"{terms[where]}: {rest}" if terms[where] else rest
+    return line
