@@ -212,3 +212,16 @@ def test_lights_panel(browser, lights_served):
         assert not errors, errors
     finally:
         page.close()
+
+
+def test_the_page_says_where_and_why_the_preview_ends(browser, lights_served, page):
+    assert page.get_by_test_id("section-note").is_hidden()            # the standard graph
+    other = browser.new_page(viewport={"width": 1280, "height": 800})
+    try:
+        other.goto(lights_served.url)
+        note = other.get_by_test_id("section-note")
+        note.wait_for(state="visible", timeout=30_000)
+        assert note.text_content().startswith("Preview ends before relit (relight): it is not a "
+                                              "point operator")
+    finally:
+        other.close()

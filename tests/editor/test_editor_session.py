@@ -209,3 +209,14 @@ def test_export_look_waits_for_the_render_lock(session, tmp_path):
         assert not os.path.exists(path)
     worker.join(120)
     assert done.is_set() and os.path.getsize(path) > 1000
+
+
+def test_section_end_says_why_the_preview_stops_before_relight(lights_graph, session):
+    from trinodes.editor.session import section_end
+
+    assert session.info()["section_end"] is None             # the section ends at the write
+    edit, chain = find_section(lights_graph)
+    assert chain == ["rec"]
+    end = section_end(lights_graph, chain)
+    assert (end["node"], end["op"]) == ("relit", "relight")
+    assert "not a point operator" in end["why"] and "3-D LUT" in end["why"]

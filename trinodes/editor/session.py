@@ -20,8 +20,11 @@ When the graph has a ``fit_illuminants`` node, its ``lights`` and ``weights`` ar
 too: :meth:`EditSession.state_dict` gives the light colours and the page shows them, with a
 thumbnail of the first light's weight (:meth:`EditSession.weights_thumbnail`).
 
-Public API: :class:`EditSession`, :class:`EditState`, :func:`standard_graph`, :data:`PROXY_SIZE`,
-:data:`MAX_CLOUD_POINTS`, :data:`WEIGHTS_SIZE`.
+The section ends before a node that is not a point operator (``relight``: each pixel has its own
+light) or that is masked; :func:`section_end` says which and why, and the page shows it.
+
+Public API: :class:`EditSession`, :class:`EditState`, :func:`standard_graph`, :func:`section_end`,
+:data:`PROXY_SIZE`, :data:`MAX_CLOUD_POINTS`, :data:`WEIGHTS_SIZE`.
 
 Examples
 --------
@@ -60,7 +63,7 @@ from ..method.edit import edit_structure, resolve_triangle
 from .shader import display_shader, lut_shader, pick_view
 
 __all__ = ["MAX_CLOUD_POINTS", "PROXY_SIZE", "WEIGHTS_SIZE", "EditSession", "EditState",
-           "standard_graph"]
+           "section_end", "standard_graph"]
 
 #: Longest side of the proxy image the editor renders.
 PROXY_SIZE = 2048
@@ -165,6 +168,33 @@ def find_section(graph) -> tuple:
     raise ValidationError([Issue("/nodes", "nothing to edit: the editor needs an edit_structure "
                                            "node feeding the target of an unmasked recolor")],
                           graph.path)
+
+
+def section_end(graph, chain) -> dict | None:
+    """Why the section (what the preview shows) ends before the graph's output:
+    ``{"node", "op", "why"}`` of the node after its last one, or None when that is a sink (the
+    ``write``) or nothing takes it. The preview is a 3-D LUT of the section: one colour transform
+    for every pixel, which a node whose result differs from pixel to pixel cannot join."""
+    users = _consumers(graph, chain[-1])
+    if not users or all(registry.get(graph.nodes[n].op).sink for n in users):
+        return None
+    if len(users) > 1:
+        return {"node": users[0], "op": graph.nodes[users[0]].op,
+                "why": f"the output of {chain[-1]!r} goes to {len(users)} nodes "
+                       f"({', '.join(users)}); the preview follows one chain"}
+    name, op = users[0], graph.nodes[users[0]].op
+    cls = registry.get(op)
+    if cls is not None and issubclass(cls, ColorNode) and "mask" in graph.nodes[name].inputs:
+        why = "it is masked, so its result differs from pixel to pixel"
+    elif "image" not in graph.nodes[name].inputs or parse_ref(
+            graph.nodes[name].inputs["image"])[0] != chain[-1]:
+        why = f"it takes {chain[-1]!r} on another input than its image"
+    else:
+        why = "it is not a point operator: its result differs from pixel to pixel" + (
+            " (each pixel has its own light)" if op in ("relight", "balance") else "")
+    return {"node": name, "op": op,
+            "why": f"{why}, which the preview's 3-D LUT cannot hold; the preview shows the image "
+                   f"before it (trinodes render renders the whole graph)"}
 
 
 def _first_of(graph, chain, op):
@@ -360,6 +390,7 @@ class EditSession:
             "graph": os.path.basename(self.output),
             "nodes": {"edit": self.edit_node, "filter": self.filter_node, "gamut": self.gamut_node,
                       "chain": self.chain},
+            "section_end": section_end(self.graph, self.chain),
             "source": self.structure.to_dict(),
             "base": {"prefix": prefix, "values": values,
                      "names": list(base.names or [str(i) for i in range(base.k)]),

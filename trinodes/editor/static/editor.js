@@ -512,6 +512,10 @@ function onInit(msg) {
   editor.lights = msg.state.lights ?? null;
   editor.display = info.display; editor.view = info.view;
   $("graph-name").textContent = info.graph;
+  // where the preview ends before the output, and why (a node a 3-D LUT cannot hold)
+  const end = info.section_end, note = $("section-note");
+  note.hidden = !end;
+  note.textContent = end ? `Preview ends before ${end.node} (${end.op}): ${end.why}.` : "";
   cloud.setFrame(info.base);
   buildPanel();
   fillDisplays();
