@@ -367,8 +367,8 @@ class EditStructure(Node):
         try:
             edit_structure(structure.value, params["edits"])
         except StructureError as exc:
-            return [Issue(f"{where}/params/edits", f"{exc} (the structure of '{structure.source}'"
-                                                   f", {structure.value.k} triangles)")]
+            return [Issue(f"{where}/params/edits", f"{exc} (the structure of "
+                                                   f"'{structure.source}')")]
         return []
 
 
