@@ -190,3 +190,33 @@ def test_lights_of_a_graph_with_them(lights_graph):
 def test_no_lights_without_fit_illuminants(session):
     assert session.state_dict()["lights"] is None
     assert session.light_colors() is None and session.weights_thumbnail() is None
+
+
+def test_export_look_waits_for_the_render_lock(session, tmp_path):
+    import threading
+
+    path = str(tmp_path / "locked.clf")
+    done = threading.Event()
+
+    def export():
+        session.export_look(path)
+        done.set()
+
+    with session.lock:                       # a render in progress
+        worker = threading.Thread(target=export, daemon=True)
+        worker.start()
+        assert not done.wait(3.0)            # the bake waits for it (the caches are shared)
+        assert not os.path.exists(path)
+    worker.join(120)
+    assert done.is_set() and os.path.getsize(path) > 1000
+
+
+def test_section_end_says_why_the_preview_stops_before_relight(lights_graph, session):
+    from trinodes.editor.session import section_end
+
+    assert session.info()["section_end"] is None             # the section ends at the write
+    edit, chain = find_section(lights_graph)
+    assert chain == ["rec"]
+    end = section_end(lights_graph, chain)
+    assert (end["node"], end["op"]) == ("relit", "relight")
+    assert "not a point operator" in end["why"] and "3-D LUT" in end["why"]

@@ -9,11 +9,12 @@ What the commands read from their arguments in the same way: the flags every com
 (``plot``, ``compare``), the colour flags, the colour context and the PNG output check; and the
 exit statuses of every command.
 
-Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :func:`add_common_args`,
+Public API: :data:`EXIT_STATUSES` and the ``EXIT_*`` numbers, :class:`OneLineParser`,
+:func:`add_common_args`,
 :func:`add_log_args`, :func:`command_log`, :func:`log_streams`, :func:`colour_setup`,
 :func:`add_graph_args`, :func:`context_vars`,
-:func:`load_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
-:func:`check_picture_output`.
+:func:`load_graph`, :func:`expand_graph`, :func:`add_colour_args`, :func:`positive`, :func:`color_context`,
+:func:`check_picture_output`, :func:`in_user_terms`.
 """
 
 from __future__ import annotations
@@ -32,10 +33,11 @@ from ..errors import ImageIOError, Issue, TrinodesError, ValidationError
 from ..progress import LOG_LEVELS, Log
 
 __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT", "EXIT_SKIPPED_FRAMES", "EXIT_INTERRUPTED",
-           "EXIT_TERMINATED", "EXIT_STATUSES", "add_common_args", "add_log_args", "command_log",
+           "EXIT_TERMINATED", "EXIT_STATUSES", "OneLineParser", "add_common_args", "add_log_args",
+           "command_log",
            "log_streams", "colour_setup", "add_graph_args", "context_vars",
-           "load_graph", "add_colour_args",
-           "positive", "color_context", "check_picture_output"]
+           "load_graph", "expand_graph", "add_colour_args",
+           "positive", "color_context", "check_picture_output", "in_user_terms"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_SKIPPED_FRAMES = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
@@ -49,6 +51,43 @@ EXIT_STATUSES = {
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
     EXIT_TERMINATED: "terminated (SIGTERM, as a render farm cancels)",
 }
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr, ``PROG: error: MESSAGE (see PROG
+    --help)``, and exit status 2 (:data:`EXIT_BAD_INPUT`); its sub-command parsers are of this
+    class too, and arguments left over name the command they were given to.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> parser = OneLineParser(prog="trinodes")
+    >>> _ = parser.add_subparsers(dest="command").add_parser("render")
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err), contextlib.suppress(SystemExit):
+    ...     parser.parse_args(["render", "--bogus"])
+    >>> print(err.getvalue(), end="")
+    trinodes render: error: unrecognized arguments: --bogus (see 'trinodes render --help')
+    """
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+    def parse_args(self, args=None, namespace=None):
+        args, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self._command_parser(args).error(f"unrecognized arguments: {' '.join(extras)}")
+        return args
+
+    def _command_parser(self, args):
+        """The parser of the sub-command ``args`` names (else this one)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(args, action.dest, None))
+                if chosen is not None:
+                    return chosen._command_parser(args) \
+                        if isinstance(chosen, OneLineParser) else chosen
+        return self
 
 
 def add_common_args(parser) -> None:
@@ -164,12 +203,20 @@ def context_vars(args) -> dict:
     return out
 
 
-def load_graph(args):
-    """The graph file ``args.graph`` with the ``--set NODE.PARAM=VALUE`` overrides applied and
-    ``${NAME}`` expanded (:mod:`trinodes.engine.variables`)."""
-    graph = Graph.load(args.graph)
+def load_graph(args, path=None, expand=True):
+    """The graph file ``path`` (default ``args.graph``) with the ``--set NODE.PARAM=VALUE``
+    overrides applied and, unless ``expand`` is false, ``${NAME}`` expanded
+    (:func:`expand_graph`)."""
+    graph = Graph.load(args.graph if path is None else path)
     overrides = dict(parse_set(s) for s in getattr(args, "set", None) or [])
     graph = graph.with_overrides(overrides) if overrides else graph
+    return expand_graph(graph, args) if expand else graph
+
+
+def expand_graph(graph, args):
+    """A copy of ``graph`` with ``${NAME}`` expanded from the graph's ``color.context``, the
+    ``--ocio-context`` variables, the environment and the config's declared defaults
+    (:mod:`trinodes.engine.variables`)."""
     return expand_variables(graph, context_vars(args), defaults=_config_defaults(graph, args))
 
 
@@ -234,3 +281,32 @@ def check_picture_output(path, inputs=()) -> str:
             raise ImageIOError(f"{path}: -o would overwrite the input {source}; write the "
                                "picture to another file")
     return path
+
+
+# -- the commands that build their own graph ---------------------------------------------------
+def in_user_terms(exc, terms: dict) -> ValidationError:
+    """The error ``exc`` of a graph a command built itself (``fit``, ``edit IMAGE``), each line's
+    location (``/nodes/fit/params/k``) named as the user gave it (``-k``): ``terms`` maps a
+    location to a label, the longest that starts a line wins; a label ``None`` drops the
+    location (the message names the file already).
+
+    Examples
+    --------
+    >>> from trinodes.errors import NodeError
+    >>> str(in_user_terms(ValidationError([Issue("/nodes/fit/params/k", "0 is below the minimum 1")]),
+    ...                   {"/nodes/fit/params/k": "-k", "/nodes/fit": "photo.jpg"}))
+    '-k: 0 is below the minimum 1'
+    >>> str(in_user_terms(NodeError("src", "/a/photo.jpg: no such image file"), {"/nodes/src": None}))
+    '/a/photo.jpg: no such image file'
+    """
+    lines = [str(i) for i in exc.issues] if isinstance(exc, ValidationError) \
+        else str(exc).splitlines()
+    return ValidationError([Issue("", _in_user_terms(line, terms)) for line in lines])
+
+
+def _in_user_terms(line: str, terms: dict) -> str:
+    for where in sorted(terms, key=len, reverse=True):
+        if line.startswith(where + ":"):
+            rest = line[len(where) + 1:].strip()
+            return f"{terms[where]}: {rest}" if terms[where] else rest
+    return line

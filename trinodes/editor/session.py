@@ -20,8 +20,11 @@ When the graph has a ``fit_illuminants`` node, its ``lights`` and ``weights`` ar
 too: :meth:`EditSession.state_dict` gives the light colours and the page shows them, with a
 thumbnail of the first light's weight (:meth:`EditSession.weights_thumbnail`).
 
-Public API: :class:`EditSession`, :class:`EditState`, :func:`standard_graph`, :data:`PROXY_SIZE`,
-:data:`MAX_CLOUD_POINTS`, :data:`WEIGHTS_SIZE`.
+The section ends before a node that is not a point operator (``relight``: each pixel has its own
+light) or that is masked; :func:`section_end` says which and why, and the page shows it.
+
+Public API: :class:`EditSession`, :class:`EditState`, :func:`standard_graph`, :func:`section_end`,
+:data:`PROXY_SIZE`, :data:`MAX_CLOUD_POINTS`, :data:`WEIGHTS_SIZE`.
 
 Examples
 --------
@@ -60,7 +63,7 @@ from ..method.edit import edit_structure, resolve_triangle
 from .shader import display_shader, lut_shader, pick_view
 
 __all__ = ["MAX_CLOUD_POINTS", "PROXY_SIZE", "WEIGHTS_SIZE", "EditSession", "EditState",
-           "standard_graph"]
+           "section_end", "standard_graph"]
 
 #: Longest side of the proxy image the editor renders.
 PROXY_SIZE = 2048
@@ -167,6 +170,33 @@ def find_section(graph) -> tuple:
                           graph.path)
 
 
+def section_end(graph, chain) -> dict | None:
+    """Why the section (what the preview shows) ends before the graph's output:
+    ``{"node", "op", "why"}`` of the node after its last one, or None when that is a sink (the
+    ``write``) or nothing takes it. The preview is a 3-D LUT of the section: one colour transform
+    for every pixel, which a node whose result differs from pixel to pixel cannot join."""
+    users = _consumers(graph, chain[-1])
+    if not users or all(registry.get(graph.nodes[n].op).sink for n in users):
+        return None
+    if len(users) > 1:
+        return {"node": users[0], "op": graph.nodes[users[0]].op,
+                "why": f"the output of {chain[-1]!r} goes to {len(users)} nodes "
+                       f"({', '.join(users)}); the preview follows one chain"}
+    name, op = users[0], graph.nodes[users[0]].op
+    cls = registry.get(op)
+    if cls is not None and issubclass(cls, ColorNode) and "mask" in graph.nodes[name].inputs:
+        why = "it is masked, so its result differs from pixel to pixel"
+    elif "image" not in graph.nodes[name].inputs or parse_ref(
+            graph.nodes[name].inputs["image"])[0] != chain[-1]:
+        why = f"it takes {chain[-1]!r} on another input than its image"
+    else:
+        why = "it is not a point operator: its result differs from pixel to pixel" + (
+            " (each pixel has its own light)" if op in ("relight", "balance") else "")
+    return {"node": name, "op": op,
+            "why": f"{why}, which the preview's 3-D LUT cannot hold; the preview shows the image "
+                   f"before it (trinodes render renders the whole graph)"}
+
+
 def _first_of(graph, chain, op):
     return next((n for n in chain if graph.nodes[n].op == op), None)
 
@@ -251,11 +281,15 @@ class EditSession:
         As for :meth:`Graph.render`.
     lut_size
         Lattice points per axis of the preview LUT.
+    written
+        The graph as its file has it (``${NAME}`` not expanded), which :meth:`save` writes with
+        the edited parameters; default ``graph``, which the session renders (expanded).
     """
 
     def __init__(self, graph, output=None, ocio=None, context_vars=None, lut_size=DEFAULT_SIZE,
-                 proxy_size=PROXY_SIZE):
+                 proxy_size=PROXY_SIZE, written=None):
         self.graph = graph
+        self.written = graph if written is None else written
         self.output = os.path.abspath(output or graph.path)
         self.ocio, self.context_vars = ocio, dict(context_vars or {})
         self.lut_size = int(lut_size)
@@ -356,6 +390,7 @@ class EditSession:
             "graph": os.path.basename(self.output),
             "nodes": {"edit": self.edit_node, "filter": self.filter_node, "gamut": self.gamut_node,
                       "chain": self.chain},
+            "section_end": section_end(self.graph, self.chain),
             "source": self.structure.to_dict(),
             "base": {"prefix": prefix, "values": values,
                      "names": list(base.names or [str(i) for i in range(base.k)]),
@@ -485,15 +520,17 @@ class EditSession:
 
     # -- files -------------------------------------------------------------------------------------
     def saved_graph(self, state: EditState | None = None) -> Graph:
-        """The graph with ``state``'s parameters; every other node and key as it was."""
-        g = self.graph.copy()
+        """The graph as written (``${NAME}`` kept) with ``state``'s parameters; every other node
+        and key as it was."""
+        g = self.written.copy()
         return self._apply(g, state or self.state)
 
     def save(self, state: EditState | None = None) -> str:
         """Write the graph with ``state``'s parameters to :attr:`output`, atomically."""
         self.target(state or self.state)          # edits that do not apply are refused
+        self._apply(self.graph.copy(), state or self.state).check(
+            ocio=self.ocio, context_vars=self.context_vars)
         g = self.saved_graph(state)
-        g.check(ocio=self.ocio, context_vars=self.context_vars)
         if os.path.abspath(g.path or "") != self.output:
             _rebase_paths(g, self.output)
         g.save(self.output)
@@ -501,10 +538,11 @@ class EditSession:
 
     def export_look(self, path, state: EditState | None = None) -> str:
         """Write the section with ``state``'s parameters as a LUT file (``.clf``) by the bake."""
-        g = self.saved_graph(state)
+        g = self._apply(self.graph.copy(), state or self.state)
         g._cache = self.live._cache            # the full-size read and fit are computed already
-        result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
-                              ocio=self.ocio, context_vars=self.context_vars)
+        with self.lock:                        # the caches are shared with the renders
+            result = bake_section(g, self.chain[0], self.chain[-1], path, size=self.lut_size,
+                                  ocio=self.ocio, context_vars=self.context_vars)
         return result.path
 
 
@@ -539,7 +577,8 @@ def _rebase_paths(graph, new_path) -> None:
         cls = registry.get(nd.op)
         for p in cls.params:
             value = nd.params.get(p.name)
+            # "${ROOT}/..." is taken for an absolute path: it is left as it is
             if isinstance(p, FilePath) and isinstance(value, str) and value \
-                    and not os.path.isabs(value):
+                    and not os.path.isabs(value) and not value.startswith("${"):
                 nd.params[p.name] = os.path.relpath(os.path.join(old, value), new)
 
