@@ -19,7 +19,8 @@ Usage::
     .venv/bin/python benchmarks/bake_accuracy.py [--step 2] [--sections grade,recolor]
                                                  [--settings "clf 65,clf 129"] [--photos a.png]
 
-A setting is ``FORMAT SIZE [SHAPER]`` (shaper default ``auto``). ``--step`` box-downsamples the
+A setting is ``FORMAT SIZE [SHAPER] [nowarp]`` (shaper default ``auto``; ``nowarp``: no lattice
+warp in a ``.clf``, as before it was the default). ``--step`` box-downsamples the
 photographs (2: a quarter of the pixels, as in docs/speed.md).
 """
 
@@ -99,14 +100,16 @@ def section_graph(plate, section):
 
 
 def measure(graph, setting, folder):
-    """``(max, p99, seconds)`` of one bake of ``graph``'s section with ``setting``."""
+    """``(max, p99, seconds, MB)`` of one bake of ``graph``'s section with ``setting`` (the
+    figures the bake prints: the file as read back by OCIO)."""
     from trinodes.bake import bake_section
 
-    fmt, size, *shaper = setting.split()
+    fmt, size, *rest = setting.split()
+    shaper = next((w for w in rest if w != "nowarp"), "auto")
     t = time.perf_counter()
     result = bake_section(graph, "ev", "last", os.path.join(folder, f"look.{fmt}"),
-                          size=int(size), shaper=shaper[0] if shaper else "auto")
-    return (*result.accuracy, time.perf_counter() - t)
+                          size=int(size), shaper=shaper, warp="nowarp" not in rest)
+    return (*result.accuracy, time.perf_counter() - t, result.file_bytes / 1e6)
 
 
 def main(argv=None) -> int:
@@ -118,6 +121,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     settings = args.settings.split(",")
     folder = tempfile.mkdtemp(prefix="trinodes-bake-accuracy-")
+    times = {}
     print("max / p99 of |baked - exact| (largest channel, relative above 1); "
           f"photos downsampled by {args.step}")
     print(f"{'section':<9}{'plate':<22}" + "".join(f"{s:>20}" for s in settings))
@@ -130,12 +134,18 @@ def main(argv=None) -> int:
                 g = section_graph(plate, section)
                 cells = []
                 for setting in settings:
-                    mx, p99, _ = measure(g, setting, folder)
+                    mx, p99, seconds, mb = measure(g, setting, folder)
+                    times.setdefault(setting, []).append((seconds, mb))
                     mark = "" if mx <= 0.02 and p99 <= 0.005 else "*"
                     cells.append(f"{mx:9.4f}/{p99:.4f}{mark:<1}")
                 print(f"{section:<9}{name.split('.')[0] + kind:<22}"
                       + "".join(f"{c:>20}" for c in cells), flush=True)
     print("* : outside the target (max <= 0.02, p99 <= 0.005)")
+    for setting, runs in times.items():
+        seconds = [t for t, _ in runs]
+        print(f"{setting}: bake {min(seconds):.1f} .. {max(seconds):.1f} s (median "
+              f"{sorted(seconds)[len(seconds) // 2]:.1f} s, the section's run and the read-back "
+              f"included), file {max(mb for _, mb in runs):.1f} MB")
     return 0
 
 

@@ -17,7 +17,7 @@ import PyOpenColorIO as ocio
 import pytest
 from image_files import read_image, write_image
 
-from trinodes.bake import FORMATS, bake_section
+from trinodes.bake import FORMATS, bake_section, relative_error
 from trinodes.cli.bake import add_bake_args, cmd_bake
 from trinodes.engine.execute import Executor
 from trinodes.engine.graph import Graph
@@ -80,7 +80,7 @@ def graph():
 def test_baked_file_applies_like_the_preview(graph, tmp_path, ext, shaper, tol):
     out = tmp_path / f"look{ext}"
     result = bake_section(graph, "ev", "gam", out, size=17,
-                          shaper=shaper if ext != ".spi3d" else "auto")
+                          shaper=shaper if ext != ".spi3d" else "auto", warp=False)
     assert result.nodes == ["ev", "rec", "filt", "gam"] and result.shaper == shaper
     assert result.input_space == result.output_space == "ACEScg"
     x = colours(hdr=shaper == "log")
@@ -193,7 +193,7 @@ def test_oiiotool_applies_the_bake_like_the_preview_render(photo, tmp_path, ext,
     g.add("out", "write", inputs={"image": "gam"}, path=str(tmp_path / "preview.exr"),
           bit_depth="float")
     g.render(quality="preview", preview_size=33)
-    bake_section(g, "ev", "gam", tmp_path / f"look{ext}", size=33, shaper="log")
+    bake_section(g, "ev", "gam", tmp_path / f"look{ext}", size=33, shaper="log", warp=False)
     subprocess.run([OIIOTOOL, str(src), "--ociofiletransform", str(tmp_path / f"look{ext}"),
                     "-d", "float", "-o", str(tmp_path / "oiio.exr")], check=True,
                    capture_output=True)
@@ -322,3 +322,123 @@ def test_without_a_rendered_input_the_accuracy_is_measured_on_a_ramp_cube(tmp_pa
     result = bake_section(g, "ev", "sat", tmp_path / "look.clf", size=33)
     assert result.measured_on.startswith("a ramp cube") and result.shaper == "log"
     assert 0.0 < result.accuracy[1] <= result.accuracy[0] < coarse.accuracy[0] / 4
+
+
+# -- the lattice warp, the file as read back, the issue's "done when" ------------------------------
+
+def mosaic(photo, hdr=False):
+    tiles = [np.array(photo(name, 8))[:32, :48] for name in (
+        "astronaut.png", "chelsea.png", "coffee.png", "oranges.jpg", "pigs.jpg",
+        "starry_night.jpg")]
+    x = np.concatenate(tiles, axis=1)
+    return (x * (1.0 + 15.0 * x ** 4)).astype(np.float32) if hdr else x
+
+
+def recolor_graph(path):
+    """benchmarks/bake_accuracy.py's ``recolor`` section: exposure -> recolor (the vertex with the
+    widest hue gap after it turned 0.4 of the gap, at most 30 degrees) -> gamut -> saturation."""
+    g = plate_graph(path)
+    del g.nodes["sat"]
+    g.add("fit", "fit_structure", inputs={"image": "src"}, k=3)
+    angles = np.degrees(g.evaluate("fit").angles())
+    order = np.argsort(angles)
+    gaps = (np.roll(angles[order], -1) - angles[order]) % 360.0
+    g.add("edit", "edit_structure", inputs={"structure": "fit"},
+          edits=[{"triangle": int(order[np.argmax(gaps)]),
+                  "rotate_deg": float(min(30.0, 0.4 * gaps.max()))}])
+    g.add("rec", "recolor", inputs={"image": "ev", "source": "fit", "target": "edit"})
+    g.add("gam", "gamut_reproject", inputs={"image": "rec"})
+    g.add("sat", "saturation", inputs={"image": "gam"}, saturation=1.1)
+    return g
+
+
+def test_the_lattice_warp_brings_a_recolor_of_an_hdr_plate_closer(photo, tmp_path):
+    src = tmp_path / "hdr.exr"
+    write_image(src, mosaic(photo, hdr=True))
+    g = recolor_graph(src)
+    even = bake_section(g, "ev", "sat", tmp_path / "even.clf", size=33, warp=False)
+    warped = bake_section(g, "ev", "sat", tmp_path / "warped.clf", size=33)
+    assert even.warp == 0 and warped.warp == 4096 and warped.shaper == "log"
+    assert "<LUT1D" in (tmp_path / "warped.clf").read_text()[:100000]
+    assert "<LUT1D" not in (tmp_path / "even.clf").read_text()[:100000]
+    assert "lattice warp (4096-entry LUT1D)" in warped.summary()
+    assert warped.accuracy[1] < 0.7 * even.accuracy[1], (even.accuracy, warped.accuracy)
+    assert warped.accuracy[0] < even.accuracy[0]
+    # the printed figures are those of the file as a client reads it
+    x = read_image(src, 3).reshape(-1, 3)
+    exact = chain_exact(g, ["ev", "rec", "gam", "sat"], x)
+    for result in (even, warped):
+        err = relative_error(apply(file_processor(result.path), x), exact)
+        assert err.max() == pytest.approx(result.accuracy[0], rel=1e-3, abs=1e-6)
+        assert np.percentile(err, 99) == pytest.approx(result.accuracy[1], rel=1e-3, abs=1e-6)
+    # over the rest of the domain the warped lattice is coarser, and the line says so
+    assert "whole input domain (a ramp cube" in warped.accuracy_line()
+    assert np.isfinite(warped.domain_accuracy).all()
+
+
+def chain_exact(g, nodes, x):
+    from trinodes.engine.preview import chain_evaluator
+
+    ex = Executor(g, g.check())
+    values = ex.run(["fit", "edit"]).outputs
+    return chain_evaluator(ex, nodes, "ACEScg", values)(x)
+
+
+def test_a_grade_needs_no_warp(photo, tmp_path):
+    src = tmp_path / "plate.exr"
+    write_image(src, mosaic(photo))
+    result = bake_section(plate_graph(src), "ev", "sat", tmp_path / "look.clf", size=65)
+    assert result.warp == 0 and result.accuracy[0] < 1e-3
+
+
+@pytest.mark.skipif(not os.path.exists(OIIOTOOL), reason="oiiotool not installed")
+@pytest.mark.parametrize("hdr", [False, True], ids=["display", "hdr"])
+def test_an_acescct_look_through_oiiotool_equals_the_render_to_its_printed_accuracy(
+        photo, tmp_path, capsys, hdr):
+    # issue 13, done when: default settings, --input-space ACEScct, applied between colorconverts
+    from trinodes.cli import main
+
+    src = tmp_path / "plate.exr"
+    write_image(src, mosaic(photo, hdr))
+    g = recolor_graph(src)
+    g.add("out", "write", inputs={"image": "sat"}, path=str(tmp_path / "exact.exr"),
+          bit_depth="float")
+    g.render()
+    g.save(tmp_path / "g.json")
+    look = tmp_path / "look.clf"
+    assert main(["bake", str(tmp_path / "g.json"), "--from", "ev", "--to", "sat", "-o", str(look),
+                 "--input-space", "ACEScct"]) == 0
+    out = capsys.readouterr().out
+    line = next(line for line in out.splitlines() if line.startswith("accuracy against"))
+    mx, p99 = (float(line.split(word)[1].split(",")[0].split()[0]) for word in (" max ", " p99 "))
+    assert mx <= 0.02 and p99 <= 0.005, line
+    subprocess.run([OIIOTOOL, "--colorconfig", "ocio://cg-config-v2.2.0_aces-v1.3_ocio-v2.4",
+                    str(src), "--colorconvert", "ACEScg", "ACEScct", "--ociofiletransform",
+                    str(look), "--colorconvert", "ACEScct", "ACEScg", "-d", "float", "-o",
+                    str(tmp_path / "oiio.exr")], check=True, capture_output=True)
+    exact = read_image(tmp_path / "exact.exr", 3)
+    err = relative_error(read_image(tmp_path / "oiio.exr", 3), exact)
+    assert err.max() <= mx + 1e-4 and np.percentile(err, 99) <= p99 + 1e-4, (err.max(), line)
+
+
+def test_debug_logging_says_what_the_bake_chose_and_how_long_it_took(tmp_path, capsys):
+    from trinodes.cli import main
+
+    g = hdr_graph(tmp_path)
+    g.save(tmp_path / "g.json")
+    args = ["bake", str(tmp_path / "g.json"), "--from", "ev", "--to", "sat", "-o",
+            str(tmp_path / "look.clf"), "--size", "17"]
+    assert main(args) == 0
+    assert "bake:" not in capsys.readouterr().err
+    assert main(args + ["--verbose"]) == 0
+    err = capsys.readouterr().err
+    for words in ("bake: format .clf", "17^3 (--size)", "bake: shaper log", "scene-linear",
+                  "bake: sampled the section's input: 256 of 256 pixels", "bake: lattice without warp",
+                  "bake: wrote", "MB) in", "read the file back"):
+        assert words in err, (words, err)
+
+
+def test_a_cube_says_what_it_cannot_hold(tmp_path):
+    g = hdr_graph(tmp_path)
+    line = bake_section(g, "ev", "sat", tmp_path / "look.cube", size=9).accuracy_line()
+    assert "note: a .cube or .spi3d" in line and "lattice warp" in line

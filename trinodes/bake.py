@@ -6,31 +6,36 @@ Baking a section of a graph into a LUT file
 ``--from`` to ``--to`` (each taking the previous one's image; structure nodes included) as a LUT
 that Nuke, Resolve, ``oiiotool --ociofiletransform`` or any OCIO config can apply. The chain is
 evaluated exactly on the lattice, as ``preview`` quality does (:mod:`trinodes.engine.preview`):
-the file holds ``shaper -> 3-D LUT`` from the section's input values to its output values.
+the file holds ``shaper -> 3-D LUT`` (in a ``.clf`` with a lattice warp between them, below) from
+the section's input values to its output values.
 
 The file bakes what the graph renders: the section's nodes run on the values they get in the
 graph (its input as rendered, in the working space). ``--input-space ACEScct`` makes a file that
 takes and gives ACEScct values: it converts them to the section's space before the section and
 back after it, inside the file (exact OCIO ops in a ``.clf``; in the LUT of the other formats).
 
-Every bake then applies the file as OCIO does (tetrahedral) to the section's input as rendered
-(at most :data:`MAX_SAMPLES` colours; a ramp cube when the input does not render) and reports
-``accuracy``: max and p99 of :func:`relative_error` against the exact section. A format whose
-input domain does not hold that input (``.spi3d``: 0 .. 1; a ``linear`` shaper) is refused unless
-``allow_clip`` (``--allow-clip``), which makes it a warning.
+Every bake then reads the file back and applies it as a client does (OCIO ``FileTransform``,
+tetrahedral) to the section's input as rendered (at most :data:`MAX_SAMPLES` colours) and to a
+ramp cube over the whole input domain, and reports ``accuracy`` (on the input; on the ramp cube
+when the input does not render) and ``domain_accuracy``: max and p99 of :func:`relative_error`
+against the exact section. A format whose input domain does not hold that input (``.spi3d``:
+0 .. 1; a ``linear`` shaper) is refused unless ``allow_clip`` (``--allow-clip``), which makes it
+a warning.
 
 Formats (by the output's extension, :data:`FORMATS`; sizes by :data:`DEFAULT_SIZES`):
 
 - ``.clf`` (the default choice; 129^3): Academy/ASC Common LUT Format, written by
-  ``GroupTransform.write``: the log shaper as a CLF ``Log`` (``cameraLinToLog``), the tetrahedral
-  ``LUT3D`` and the input-space conversions, all exact. 129^3 (OCIO's largest) halves the error
-  of 65^3 on the bundled photographs and is the only size that meets p99 <= 0.005 there through
-  a recolor (docs/speed.md); the file is about 97 MB and takes 10-20 s to write on 2 cores.
+  ``GroupTransform.write``: the shaper as a CLF ``Log`` (``cameraLinToLog``), a data-driven
+  lattice warp (a ``LUT1D`` of :data:`WARP_ENTRIES` entries, below), the tetrahedral ``LUT3D``
+  and the input-space conversions, all exact. 129^3 (OCIO's largest) is the only size that
+  meets :data:`TARGET` through a recolor on the bundled photographs and their HDR plates
+  (docs/speed.md); the file is about 97 MB and takes 5-20 s to bake on 2 cores.
 - ``.cube`` (65^3, the largest Resolve reads): Resolve ``.cube`` from ``ocio.Baker``: a 1-D shaper
   LUT (``--shaper-size`` entries, default 16384, sampled uniformly over the shaper's linear
   domain) and the 3-D LUT, values to 6 decimals; no 1-D part for the ``linear`` shaper. Against
-  the ``.clf`` of the same size it differs by at most 1.5e-4 (2e-3 with 4096 entries, 3e-5 with
-  65536). It does not carry its interpolation: apply it tetrahedral (the printed snippet).
+  the ``.clf`` of the same size without warp it differs by at most 1.5e-4 (2e-3 with 4096
+  entries, 3e-5 with 65536). It does not carry its interpolation: apply it tetrahedral (the
+  printed snippet).
 - ``.spi3d`` (65^3): Sony Imageworks 3-D LUT from ``ocio.Baker``. It cannot hold a shaper: its
   domain is input values in ``[0, 1]`` (display-referred, log or otherwise encoded input).
 
@@ -38,8 +43,23 @@ Shaper ``auto``: ``linear`` when the section's input lies in ``[0, 1]`` (display
 whole lattice on it: p99 1-5x lower than through the log shaper), else ``log`` for
 scene-linear input (to 64) and ``linear`` for encoded input.
 
+Lattice warp (``.clf``, ``warp=True``, ``--no-warp`` to turn it off): a recolor stretches hue
+sectors (a vertex turned 30 degrees into a 7 degree sector stretches it 5x) and the gamut
+reprojection folds colours onto the cube, so the section has steep parts and creases where an
+even lattice errs most (max 0.020-0.035 on HDR plates at 129^3). After the shaper, a per-channel
+piecewise-linear ``LUT1D`` moves lattice planes to where the error is: the even lattice is baked
+and measured on the section's input, each of :data:`WARP_ROUNDS` rounds multiplies the density of
+lattice planes per channel by the square root of the (smoothed) largest error there, with
+:data:`WARP_FLOOR` of them kept evenly over the whole domain, and the candidate closest to
+:data:`TARGET` is written (the even one when it is within half the target already, as for point
+operators). Lattice points are decoded through the warp as OCIO applies it (inverted exactly) and
+the exact inverse shaper. Away from the section's input the warped lattice is coarser: the
+printed ``domain_accuracy`` says by how much. ``.cube`` and ``.spi3d`` cannot hold the warp (nor
+exact conversions): the accuracy they print is what they give.
+
 Public API: :func:`bake_section`, :class:`BakeResult`, :func:`relative_error`, :data:`FORMATS`,
-:data:`DEFAULT_SIZES`, :data:`DEFAULT_SHAPER_SIZE`, :data:`MAX_SIZE`. The command line is
+:data:`DEFAULT_SIZES`, :data:`DEFAULT_SHAPER_SIZE`, :data:`MAX_SIZE`, :data:`TARGET`,
+:data:`WARP_ENTRIES`, :data:`WARP_ROUNDS`, :data:`WARP_FLOOR`. The command line is
 :mod:`trinodes.cli.bake`.
 
 Examples
@@ -59,6 +79,7 @@ Examples
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,13 +89,23 @@ from .engine import registry
 from .engine.execute import Executor
 from .engine.graph import parse_ref
 from .engine.node import ColorNode
-from .engine.preview import SHAPERS, _decode, _raw_config, bake_lut, chain_evaluator, preview_processor
+from .engine.preview import (
+    SHAPERS,
+    _decode,
+    _raw_config,
+    bake_lut,
+    chain_evaluator,
+    lattice,
+    lut_transform,
+    preview_processor,
+)
 from .errors import Issue, TrinodesError, ValidationError
 from .files import atomic_path
 from .names import NameTable, did_you_mean
+from .progress import Log
 
 __all__ = ["bake_section", "BakeResult", "FORMATS", "relative_error", "DEFAULT_SHAPER_SIZE",
-           "DEFAULT_SIZES", "MAX_SIZE"]
+           "DEFAULT_SIZES", "MAX_SIZE", "TARGET", "WARP_ENTRIES", "WARP_ROUNDS", "WARP_FLOOR"]
 
 #: Entries of a ``.cube`` file's 1-D shaper.
 DEFAULT_SHAPER_SIZE = 16384
@@ -90,6 +121,22 @@ MAX_SAMPLES = 1 << 20
 
 #: Input this far outside a domain still counts as inside it (float rounding of conversions).
 DOMAIN_SLACK = 1e-5
+
+#: Accuracy a bake aims for, ``(max, p99)`` of :func:`relative_error` (issue 13): the lattice warp
+#: keeps the candidate closest to it.
+TARGET = (0.02, 0.005)
+
+#: Entries per channel of a ``.clf``'s lattice warp (a ``LUT1D`` between shaper and 3-D LUT).
+WARP_ENTRIES = 4096
+
+#: Rounds of warp refinement (each bakes and measures the section once more).
+WARP_ROUNDS = 3
+
+#: Share of the lattice a warp keeps spread evenly over the shaper's whole domain.
+WARP_FLOOR = 0.25
+
+#: Bins per channel of the error profile a warp round follows.
+WARP_BINS = 256
 
 
 @dataclass
@@ -114,19 +161,36 @@ class BakeResult:
     accuracy: tuple = (float("nan"), float("nan"))
     measured_on: str = ""
     section_space: str = ""
+    warp: int = 0                     # entries of the lattice warp (LUT1D); 0: none
+    domain_accuracy: tuple = (float("nan"), float("nan"))
+    ramp_colours: int = 0
+    file_bytes: int = 0
+    seconds: float = 0.0
 
     def summary(self) -> str:
         lo, hi = self.domain
         inside = "" if self.input_space == self.section_space or not self.section_space else \
             f" (the section runs in {self.section_space}, converted inside the file)"
+        warp = f" + lattice warp ({self.warp}-entry LUT1D)" if self.warp else ""
         return (f"wrote {self.path}: {self.format} {self.size}^3, shaper {self.shaper} "
-                f"(input {lo:g} .. {hi:g}), {' -> '.join(self.nodes)}, "
+                f"(input {lo:g} .. {hi:g}){warp}, {' -> '.join(self.nodes)}, "
                 f"{self.input_space} -> {self.output_space}{inside}")
 
     def accuracy_line(self) -> str:
+        """The file's accuracy as read back by OCIO; with a measured input also over the whole
+        domain (a ramp cube); for ``.cube``/``.spi3d`` what they cannot hold."""
         mx, p99 = self.accuracy
-        return (f"accuracy against the exact render on {self.measured_on}: max {mx:.5f}, p99 "
-                f"{p99:.5f} (|difference|, relative above 1)")
+        line = (f"accuracy against the exact render on {self.measured_on}: max {mx:.5f}, p99 "
+                f"{p99:.5f} (|difference|, relative above 1; the file as read back by OCIO)")
+        if not self.measured_on.startswith("a ramp cube"):
+            dmx, dp99 = self.domain_accuracy
+            line += (f"\nover the file's whole input domain (a ramp cube, {self.ramp_colours} "
+                     f"colours): max {dmx:.5f}, p99 {dp99:.5f}")
+        if not self.path.lower().endswith(".clf"):
+            line += ("\nnote: a .cube or .spi3d holds a 1-D shaper and a 3-D LUT only, not the "
+                     "lattice warp nor exact conversions a .clf carries: the accuracy above is "
+                     "what it gives (a .clf of a recolor section is typically 2-4x closer)")
+        return line
 
     def snippet(self) -> str:
         """The OCIO config entry applying the file: a look in the file's input space."""
@@ -278,23 +342,30 @@ def _ramp_cube(shaper, n=24) -> np.ndarray:
     return _decode(shaper, np.stack([r, gg, b], axis=-1).reshape(-1, 3))
 
 
-def _auto_shaper(color, space, samples):
-    """``auto`` for a bake: ``linear`` when the section's input lies in ``[0, 1]`` (display-range
-    input gets the whole lattice), else ``log`` (scene-linear input) or ``linear`` (encoded)."""
+def _auto_shaper(color, space, samples) -> tuple:
+    """``auto`` for a bake, ``(name, why)``: ``linear`` when the section's input lies in
+    ``[0, 1]`` (display-range input gets the whole lattice), else ``log`` (scene-linear input) or
+    ``linear`` (encoded)."""
     if samples is not None and len(samples) and samples.min() >= -DOMAIN_SLACK \
             and samples.max() <= 1.0 + DOMAIN_SLACK:
-        return "linear"
-    return "log" if color.is_linear(space) else "linear"
+        return "linear", "auto: the section's input lies in 0 .. 1"
+    span = "" if samples is None or not len(samples) else \
+        f"the section's input spans {samples.min():.4g} .. {samples.max():.4g}, "
+    if color.is_linear(space):
+        return "log", f"auto: {span}{space} is scene-linear"
+    return "linear", f"auto: {span}{space} is encoded"
 
 
-def _pick_shaper(color, space, fmt, ext, name, samples):
+def _pick_shaper(color, space, fmt, ext, name, samples) -> tuple:
+    why = "--shaper"
     if name == "auto":
-        name = fmt.auto or _auto_shaper(color, space, samples)
+        name, why = (fmt.auto, f"auto: {ext} holds no shaper") if fmt.auto else \
+            _auto_shaper(color, space, samples)
     shaper = SHAPERS.require(name, "--shaper")
     if fmt.shapers is not None and shaper.name not in fmt.shapers:
         raise ValidationError([Issue("--shaper", f"{ext} holds no shaper (its input domain is "
                                                  "0 .. 1); use shaper 'linear', or .clf or .cube")])
-    return shaper
+    return shaper, why
 
 
 def _conversion(color, src, dst):
@@ -306,6 +377,106 @@ def _conversion(color, src, dst):
 def _group(transforms):
     # (bake_section's ``ocio`` parameter hides the module there)
     return ocio.GroupTransform(transforms)
+
+
+# -- the lattice warp (.clf) -----------------------------------------------------------------------
+
+@dataclass
+class _Candidate:
+    transform: object       # GroupTransform: shaper, warp (LUT1D) and 3-D LUT
+    round: int              # 0: no warp
+    accuracy: tuple         # (max, p99) in memory, on the samples
+    seconds: float
+
+    @property
+    def score(self) -> float:
+        return max(self.accuracy[0] / TARGET[0], self.accuracy[1] / TARGET[1])
+
+
+def _warp_table(density) -> np.ndarray:
+    """``(WARP_ENTRIES, 3)`` monotone warp ``[0, 1] -> [0, 1]``: per channel the CDF of
+    ``WARP_FLOOR`` (even) plus the rest spread by ``density`` (``(bins, 3)``, piecewise constant)."""
+    d = density / density.mean(axis=0)
+    d = WARP_FLOOR + (1.0 - WARP_FLOOR) * d
+    cdf = np.concatenate([np.zeros((1, 3)), np.cumsum(d, axis=0)])
+    cdf /= cdf[-1]
+    edges = np.linspace(0.0, 1.0, len(d) + 1)
+    grid = np.linspace(0.0, 1.0, WARP_ENTRIES)
+    return np.stack([np.interp(grid, edges, cdf[:, c]) for c in range(3)], axis=1)
+
+
+def _warp_transform(table):
+    lut = ocio.Lut1DTransform(length=len(table), inputHalfDomain=False)
+    lut.setData(np.ascontiguousarray(table.astype(np.float32).reshape(-1)))
+    return lut
+
+
+def _bake_warped(evaluate, shaper, size, table):
+    """``GroupTransform([shaper, LUT1D warp, LUT3D])`` (no warp for ``table`` None): the lattice
+    points are decoded through the warp as OCIO applies it (piecewise linear, inverted exactly)
+    and the exact inverse shaper."""
+    if table is None:
+        return bake_lut(evaluate, shaper, size)
+    grid = np.linspace(0.0, 1.0, len(table))
+    coords = lattice(size).astype(np.float64)
+    encoded = np.stack([np.interp(coords[:, c], table[:, c].astype(np.float32), grid)
+                        for c in range(3)], axis=1).astype(np.float32)
+    points = _decode(shaper, encoded)
+    lut = lut_transform(np.asarray(evaluate(points), np.float32), size)
+    head = [] if shaper.is_identity else [shaper.transform()]
+    return ocio.GroupTransform(head + [_warp_transform(table), lut])
+
+
+def _error_profile(encoded, err) -> np.ndarray:
+    """Per channel and bin of the shaper's output, the largest error there, spread over the
+    neighbouring bins (a warp round puts lattice planes where the error is)."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d  # scipy: heavy, bake only
+
+    bins = np.minimum((np.clip(encoded, 0.0, 1.0) * WARP_BINS).astype(np.intp), WARP_BINS - 1)
+    profile = np.zeros((WARP_BINS, 3))
+    for c in range(3):
+        np.maximum.at(profile[:, c], bins[:, c], err)
+    profile = gaussian_filter1d(maximum_filter1d(profile, 3, axis=0), 2.0, axis=0)
+    return np.maximum(profile, 0.1 * profile.max(axis=0, keepdims=True) + 1e-12)
+
+
+def _refine(evaluate, shaper, size, samples, log) -> _Candidate:
+    """Bake ``shaper -> LUT3D`` and up to :data:`WARP_ROUNDS` warped variants, each round moving
+    lattice planes (per channel, after the shaper) towards where the previous one erred most on
+    ``samples``; keep the one closest to :data:`TARGET` (the unwarped one when it is)."""
+    exact = evaluate(samples)
+    encoded = samples if shaper.is_identity else \
+        np.asarray(_through(preview_processor(shaper.transform()), samples))
+    density = np.ones((WARP_BINS, 3))
+    best = None
+    for rnd in range(WARP_ROUNDS + 1):
+        t0 = time.perf_counter()
+        transform = _bake_warped(evaluate, shaper, size, None if rnd == 0 else
+                                 _warp_table(density))
+        err = relative_error(_through(preview_processor(transform), samples), exact)
+        cand = _Candidate(transform, rnd, (float(err.max()), float(np.percentile(err, 99))),
+                          time.perf_counter() - t0)
+        log.debug(f"bake: lattice {'without warp' if rnd == 0 else f'warp round {rnd}'}: max "
+                  f"{cand.accuracy[0]:.5f}, p99 {cand.accuracy[1]:.5f} in memory "
+                  f"({cand.seconds:.1f} s)")
+        if best is None or cand.score < best.score:
+            best = cand
+        if rnd == 0 and cand.score <= 0.5:
+            log.debug("bake: within half the target without a warp: no warp")
+            break
+        if not np.isfinite(err).all():
+            log.debug("bake: the section gives non-finite values on its input: no (further) warp")
+            break
+        profile = _error_profile(encoded, err)
+        density *= np.sqrt(profile / profile.mean(axis=0))
+    return best
+
+
+def _through(processor, rgb) -> np.ndarray:
+    """A copy of ``rgb`` ``(N, 3)`` through an OCIO CPU processor."""
+    out = np.array(rgb, np.float32, order="C", copy=True).reshape(-1, 3)
+    processor.apply(ocio.PackedImageDesc(out, out.shape[0], 1, 3))
+    return out
 
 
 def _check_domain(values, shaper, ext, allow_clip, where) -> list:
@@ -344,13 +515,11 @@ def relative_error(a, b) -> np.ndarray:
     return np.abs(a - b).max(axis=-1) / np.maximum(1.0, np.abs(b).max(axis=-1))
 
 
-def _accuracy(color, path, fmt, transform, evaluate, samples, section_space, file_space,
-              out_space, file_out_space) -> tuple:
-    """``(max, p99)`` of :func:`relative_error` between the file, applied by OCIO as a config
-    would (between its spaces, tetrahedral), and the exact section. A ``.clf`` is measured on the
-    transform it holds (written to 8 significant digits: reading back 100 MB of XML measured the
-    same and took longer than the bake); the other formats on the file as read back."""
-    processor = preview_processor(transform) if fmt.holds_ops else _file_processor(path)
+def _accuracy(color, processor, evaluate, samples, section_space, file_space, out_space,
+              file_out_space) -> tuple:
+    """``(max, p99)`` of :func:`relative_error` between the file as written, read back and
+    applied by OCIO as a config would (``processor``: between its spaces, tetrahedral), and the
+    exact section, on ``samples`` (in the section's space)."""
     exact = evaluate(samples)
     x = samples if file_space == section_space else \
         color.apply(color.processor(section_space, file_space), samples)
@@ -363,7 +532,8 @@ def _accuracy(color, path, fmt, transform, evaluate, samples, section_space, fil
 
 def bake_section(graph, from_node, to_node, path, size: int | None = None, shaper: str = "auto",
                  shaper_size: int = DEFAULT_SHAPER_SIZE, input_space: str | None = None,
-                 allow_clip: bool = False, ocio=None, context_vars=None) -> BakeResult:
+                 allow_clip: bool = False, ocio=None, context_vars=None,
+                 log: Log | None = None, warp: bool = True) -> BakeResult:
     """Bake the chain of colour nodes ``from_node .. to_node`` of ``graph`` into a LUT file.
 
     The file maps what the graph renders: the section runs on its input as rendered (tagged, in
@@ -397,6 +567,13 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         Write a file whose domain does not hold the section's input (a warning, not an error).
     ocio, context_vars
         As for :meth:`Graph.render`.
+    log
+        A :class:`~trinodes.progress.Log`: at ``debug`` it says what size, shaper, format,
+        sampling and lattice warp were chosen and why, and how long each step took.
+    warp
+        For a ``.clf`` of a section whose input renders: refine a lattice warp (a ``LUT1D``
+        between the shaper and the 3-D LUT) on that input, and keep it where it is closer to
+        :data:`TARGET` than the even lattice. ``False``: the even lattice (as ``preview``).
 
     Returns
     -------
@@ -409,7 +586,10 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         format, size or shaper, input outside the format's domain (without ``allow_clip``); the
         issue's location names the option or node.
     """
+    log = log or Log("warning")
+    started = time.perf_counter()
     ext, fmt = _format_of(path)
+    size_why = "--size" if size is not None else f"the default for {ext}"
     size = DEFAULT_SIZES[ext] if size is None else size
     _check_size(size, shaper_size)
     color = graph.check(ocio=ocio, context_vars=context_vars)
@@ -424,13 +604,32 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
     # the file gives its input space back when the section ends where it began
     file_out_space = file_space if out_space == section_space else out_space
     converted = file_space != section_space
+    log.debug(f"bake: section {' -> '.join(chain)} runs in {section_space}; the file takes "
+              f"{file_space} and gives {file_out_space}"
+              + (" (exact conversions inside the file)" if converted and fmt.holds_ops else
+                 " (conversions baked into the LUT)" if converted else ""))
+    log.debug(f"bake: format {ext} ({fmt.name}), {size}^3 ({size_why})")
+    log.debug("bake: sampled the section's input: " + (
+        "it does not render: a ramp cube instead" if samples is None else
+        f"{len(samples)} of {int(np.prod(image.shape[:-1]))} pixels (1 in "
+        f"{max(1, -(-int(np.prod(image.shape[:-1])) // MAX_SAMPLES))}, finite ones)"))
     file_samples = samples if samples is None or not converted else \
         color.apply(color.processor(section_space, file_space), samples)
+    warp_entries = 0
     if fmt.holds_ops or not converted:
         # shaper + LUT on the section's own values, exact conversions around them
-        chosen = _pick_shaper(color, section_space, fmt, ext, shaper, samples)
+        chosen, why = _pick_shaper(color, section_space, fmt, ext, shaper, samples)
+        log.debug(f"bake: shaper {chosen.name} (input {chosen.lo:g} .. {chosen.hi:g}; {why})")
         notes = _check_domain(samples, chosen, ext, allow_clip, "the section's input")
-        transforms = [bake_lut(evaluate, chosen, size)]
+        if fmt.holds_ops and samples is not None and warp:
+            best = _refine(evaluate, chosen, size, samples, log)
+            lut, warp_entries = best.transform, (WARP_ENTRIES if best.round else 0)
+            kept = f"of warp round {best.round}" if best.round else "without warp"
+            log.debug(f"bake: kept the lattice {kept} (closest to the target max {TARGET[0]:g}, "
+                      f"p99 {TARGET[1]:g})")
+        else:
+            lut = bake_lut(evaluate, chosen, size)
+        transforms = [lut]
         if converted:
             transforms.insert(0, _conversion(color, file_space, section_space))
         if file_out_space != out_space:
@@ -438,7 +637,9 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         transform = _group(transforms)
     else:
         # a format that holds a shaper and a LUT only: the LUT on the file's own values
-        chosen = _pick_shaper(color, file_space, fmt, ext, shaper, file_samples)
+        chosen, why = _pick_shaper(color, file_space, fmt, ext, shaper, file_samples)
+        log.debug(f"bake: shaper {chosen.name} (input {chosen.lo:g} .. {chosen.hi:g} in "
+                  f"{file_space}; {why})")
         notes = _check_domain(file_samples, chosen, ext, allow_clip,
                               f"the section's input in {file_space}")
         to_section = color.processor(file_space, section_space)
@@ -450,22 +651,33 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
             return out if back is None else color.apply(back, out)
 
         transform = bake_lut(in_file_space, chosen, size)
+    baked = time.perf_counter()
     try:
         with atomic_path(str(path)) as tmp:
             fmt.write(transform, chosen, size, shaper_size, tmp)
     except OSError as exc:
         raise ValidationError([Issue("-o", f"cannot write {path}: {exc.strerror or exc}")]) \
             from None
-    measured_on = "the section's input" if samples is not None else "a ramp cube"
+    written = time.perf_counter()
+    file_bytes = os.path.getsize(path)
+    log.debug(f"bake: wrote {path} ({file_bytes / 1e6:.1f} MB) in {written - baked:.1f} s")
+    processor = _file_processor(path)
+    ramp = _ramp_cube(chosen)                   # in the values the shaper sees
+    if converted and not fmt.holds_ops:
+        ramp = color.apply(color.processor(file_space, section_space), ramp)
+    spaces = (section_space, file_space, out_space, file_out_space)
+    domain_accuracy = _accuracy(color, processor, evaluate, ramp, *spaces)
     if samples is None:
-        samples = _ramp_cube(chosen)            # in the values the shaper sees
-        if converted and not fmt.holds_ops:
-            samples = color.apply(color.processor(file_space, section_space), samples)
-    accuracy = _accuracy(color, path, fmt, transform, evaluate, samples, section_space,
-                         file_space, out_space, file_out_space)
+        measured_on, accuracy, samples = "a ramp cube", domain_accuracy, ramp
+    else:
+        measured_on = "the section's input"
+        accuracy = _accuracy(color, processor, evaluate, samples, *spaces)
+    log.debug(f"bake: read the file back through OCIO and measured it in "
+              f"{time.perf_counter() - written:.1f} s; {time.perf_counter() - started:.1f} s in all")
     return BakeResult(str(path), fmt.name, int(size), chosen.name, (chosen.lo, chosen.hi), chain,
                       file_space, file_out_space,
                       list(warnings) + list(executor.result.warnings) + notes,
                       accuracy=accuracy, measured_on=f"{measured_on} ({len(samples)} colours)",
-                      section_space=section_space)
-
+                      section_space=section_space, warp=warp_entries,
+                      domain_accuracy=domain_accuracy, ramp_colours=len(ramp), file_bytes=file_bytes,
+                      seconds=time.perf_counter() - started)

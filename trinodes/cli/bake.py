@@ -6,6 +6,8 @@
 nodes included) as a shaper + 3-D LUT (``.clf``, ``.cube``, ``.spi3d``): the command line of
 :func:`trinodes.bake.bake_section`. It prints what it wrote, the file's accuracy against the exact
 render and the OCIO config entry that applies it; a clip is exit 2 unless ``--allow-clip``.
+``--log-level debug`` (``--verbose``) says on stderr what size, shaper, format, sampling and
+lattice warp were chosen and why, with the time of each step.
 
 Public API: :func:`add_bake_args`, :func:`cmd_bake`.
 """
@@ -15,7 +17,7 @@ from __future__ import annotations
 import sys
 
 from ..bake import DEFAULT_SHAPER_SIZE, DEFAULT_SIZES, FORMATS, bake_section
-from .options import context_vars, load_graph
+from .options import command_log, context_vars, load_graph
 
 __all__ = ["add_bake_args", "cmd_bake"]
 
@@ -45,6 +47,9 @@ def add_bake_args(parser) -> None:
     parser.add_argument("--allow-clip", action="store_true",
                         help="write a file whose input domain does not hold the section's input "
                              "(a warning instead of an error)")
+    parser.add_argument("--no-warp", dest="warp", action="store_false",
+                        help=".clf: keep the lattice even (as preview) instead of refining a "
+                             "lattice warp (a LUT1D after the shaper) on the section's input")
     parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                         help="override a parameter; VALUE is JSON when it parses (repeatable)")
 
@@ -57,7 +62,8 @@ def cmd_bake(args) -> int:
                           input_space=args.input_space,
                           allow_clip=getattr(args, "allow_clip", False),
                           ocio=getattr(args, "ocio", None),
-                          context_vars=context_vars(args))
+                          context_vars=context_vars(args), log=command_log(args),
+                          warp=getattr(args, "warp", True))
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     print(result.summary())
