@@ -145,8 +145,10 @@ class BakeResult:
 
     ``input_space``/``output_space`` are the spaces of the file's values; ``section_space`` the
     space the section's nodes run in (the graph's). ``accuracy`` is ``(max, p99)`` of
-    :func:`relative_error` of the file applied by OCIO against the exact section, on
-    ``measured_on``.
+    :func:`relative_error` of the file as read back and applied by OCIO against the exact
+    section, on ``measured_on``; ``domain_accuracy`` the same on a ramp cube of
+    ``ramp_colours`` over the file's whole input domain. ``warp``: entries of the ``.clf``'s
+    lattice warp (0: none); ``file_bytes``, ``seconds``: the file's size, the bake's time.
     """
 
     path: str
@@ -189,7 +191,8 @@ class BakeResult:
         if not self.path.lower().endswith(".clf"):
             line += ("\nnote: a .cube or .spi3d holds a 1-D shaper and a 3-D LUT only, not the "
                      "lattice warp nor exact conversions a .clf carries: the accuracy above is "
-                     "what it gives (a .clf of a recolor section is typically 2-4x closer)")
+                     "what it gives (through a recolor 2-8x further off in p99 than the default "
+                     ".clf on the bundled photographs, docs/speed.md)")
         return line
 
     def snippet(self) -> str:
@@ -595,6 +598,8 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
     color = graph.check(ocio=ocio, context_vars=context_vars)
     chain = _section(graph, from_node, to_node)
     executor, values, section_space, image, warnings = _section_values(graph, chain, color)
+    log.debug(f"bake: ran what the section needs (its input, structures) in "
+              f"{time.perf_counter() - started:.1f} s")
     file_space = section_space if input_space is None else \
         color.resolve_space(input_space, "--input-space")
     samples = None if image is None else _samples(image)
