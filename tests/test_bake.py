@@ -441,4 +441,19 @@ def test_debug_logging_says_what_the_bake_chose_and_how_long_it_took(tmp_path, c
 def test_a_cube_says_what_it_cannot_hold(tmp_path):
     g = hdr_graph(tmp_path)
     line = bake_section(g, "ev", "sat", tmp_path / "look.cube", size=9).accuracy_line()
-    assert "note: a .cube or .spi3d" in line and "lattice warp" in line
+    assert "note: a .cube holds its shaper and lattice warp" in line and "what it gives" in line
+
+
+def test_a_cube_samples_the_warp_into_its_shaper(photo, tmp_path):
+    src = tmp_path / "hdr.exr"
+    write_image(src, mosaic(photo, hdr=True))
+    g = recolor_graph(src)
+    even = bake_section(g, "ev", "sat", tmp_path / "even.cube", size=17, warp=False)
+    warped = bake_section(g, "ev", "sat", tmp_path / "warped.cube", size=17)
+    assert even.warp == 0 and warped.warp == 4096
+    assert (tmp_path / "warped.cube").read_text().splitlines()[0] == "LUT_1D_SIZE 16384"
+    assert warped.accuracy[1] < 0.8 * even.accuracy[1], (even.accuracy, warped.accuracy)
+    x = read_image(src, 3).reshape(-1, 3)
+    err = relative_error(apply(file_processor(warped.path), x),
+                         chain_exact(g, ["ev", "rec", "gam", "sat"], x))
+    assert err.max() == pytest.approx(warped.accuracy[0], rel=1e-3, abs=1e-6)

@@ -6,7 +6,7 @@ Baking a section of a graph into a LUT file
 ``--from`` to ``--to`` (each taking the previous one's image; structure nodes included) as a LUT
 that Nuke, Resolve, ``oiiotool --ociofiletransform`` or any OCIO config can apply. The chain is
 evaluated exactly on the lattice, as ``preview`` quality does (:mod:`trinodes.engine.preview`):
-the file holds ``shaper -> 3-D LUT`` (in a ``.clf`` with a lattice warp between them, below) from
+the file holds ``shaper -> 3-D LUT`` (with a lattice warp between them, below) from
 the section's input values to its output values.
 
 The file bakes what the graph renders: the section's nodes run on the values they get in the
@@ -32,10 +32,10 @@ Formats (by the output's extension, :data:`FORMATS`; sizes by :data:`DEFAULT_SIZ
   (docs/speed.md); the file is about 97 MB and takes 5-20 s to bake on 2 cores.
 - ``.cube`` (65^3, the largest Resolve reads): Resolve ``.cube`` from ``ocio.Baker``: a 1-D shaper
   LUT (``--shaper-size`` entries, default 16384, sampled uniformly over the shaper's linear
-  domain) and the 3-D LUT, values to 6 decimals; no 1-D part for the ``linear`` shaper. Against
-  the ``.clf`` of the same size without warp it differs by at most 1.5e-4 (2e-3 with 4096
-  entries, 3e-5 with 65536). It does not carry its interpolation: apply it tetrahedral (the
-  printed snippet).
+  domain: the shaper and the lattice warp in one) and the 3-D LUT, values to 6 decimals; no 1-D
+  part for the ``linear`` shaper without warp. Against the ``.clf`` of the same size and warp it
+  differs by at most 1.5e-4 (2e-3 with 4096 entries, 3e-5 with 65536). It does not carry its
+  interpolation: apply it tetrahedral (the printed snippet).
 - ``.spi3d`` (65^3): Sony Imageworks 3-D LUT from ``ocio.Baker``. It cannot hold a shaper: its
   domain is input values in ``[0, 1]`` (display-referred, log or otherwise encoded input).
 
@@ -43,7 +43,7 @@ Shaper ``auto``: ``linear`` when the section's input lies in ``[0, 1]`` (display
 whole lattice on it: p99 1-5x lower than through the log shaper), else ``log`` for
 scene-linear input (to 64) and ``linear`` for encoded input.
 
-Lattice warp (``.clf``, ``warp=True``, ``--no-warp`` to turn it off): a recolor stretches hue
+Lattice warp (``.clf`` and ``.cube``, ``warp=True``, ``--no-warp`` to turn it off): a recolor stretches hue
 sectors (a vertex turned 30 degrees into a 7 degree sector stretches it 5x) and the gamut
 reprojection folds colours onto the cube, so the section has steep parts and creases where an
 even lattice errs most (max 0.020-0.035 on HDR plates at 129^3). After the shaper, a per-channel
@@ -54,8 +54,10 @@ lattice planes per channel by the square root of the (smoothed) largest error th
 :data:`TARGET` is written (the even one when it is within half the target already, as for point
 operators). Lattice points are decoded through the warp as OCIO applies it (inverted exactly) and
 the exact inverse shaper. Away from the section's input the warped lattice is coarser: the
-printed ``domain_accuracy`` says by how much. ``.cube`` and ``.spi3d`` cannot hold the warp (nor
-exact conversions): the accuracy they print is what they give.
+printed ``domain_accuracy`` says by how much. A ``.cube`` samples shaper and warp into its 1-D
+LUT; a ``.spi3d`` holds no warp; neither holds exact conversions (with ``--input-space`` the warp
+is refined on errors measured in the section's output space): the accuracy they print is what
+they give, with a note saying what they cannot hold.
 
 Public API: :func:`bake_section`, :class:`BakeResult`, :func:`relative_error`, :data:`FORMATS`,
 :data:`DEFAULT_SIZES`, :data:`DEFAULT_SHAPER_SIZE`, :data:`MAX_SIZE`, :data:`TARGET`,
@@ -126,7 +128,7 @@ DOMAIN_SLACK = 1e-5
 #: keeps the candidate closest to it.
 TARGET = (0.02, 0.005)
 
-#: Entries per channel of a ``.clf``'s lattice warp (a ``LUT1D`` between shaper and 3-D LUT).
+#: Entries per channel of the lattice warp (a ``LUT1D`` between shaper and 3-D LUT).
 WARP_ENTRIES = 4096
 
 #: Rounds of warp refinement (each bakes and measures the section once more).
@@ -147,8 +149,9 @@ class BakeResult:
     space the section's nodes run in (the graph's). ``accuracy`` is ``(max, p99)`` of
     :func:`relative_error` of the file as read back and applied by OCIO against the exact
     section, on ``measured_on``; ``domain_accuracy`` the same on a ramp cube of
-    ``ramp_colours`` over the file's whole input domain. ``warp``: entries of the ``.clf``'s
-    lattice warp (0: none); ``file_bytes``, ``seconds``: the file's size, the bake's time.
+    ``ramp_colours`` over the file's whole input domain. ``warp``: entries of the lattice warp
+    (0: none; a ``.cube`` samples it into its 1-D LUT); ``file_bytes``, ``seconds``: the file's
+    size, the bake's time.
     """
 
     path: str
@@ -188,11 +191,9 @@ class BakeResult:
             dmx, dp99 = self.domain_accuracy
             line += (f"\nover the file's whole input domain (a ramp cube, {self.ramp_colours} "
                      f"colours): max {dmx:.5f}, p99 {dp99:.5f}")
-        if not self.path.lower().endswith(".clf"):
-            line += ("\nnote: a .cube or .spi3d holds a 1-D shaper and a 3-D LUT only, not the "
-                     "lattice warp nor exact conversions a .clf carries: the accuracy above is "
-                     "what it gives (through a recolor 2-8x further off in p99 than the default "
-                     ".clf on the bundled photographs, docs/speed.md)")
+        note = _NOTES.get(os.path.splitext(self.path)[1].lower())
+        if note:
+            line += f"\nnote: {note}: the accuracy above is what it gives"
         return line
 
     def snippet(self) -> str:
@@ -209,14 +210,24 @@ class BakeResult:
 
 # -- formats ---------------------------------------------------------------------------------------
 
-def _write_clf(transform, shaper, size, shaper_size, path):
+#: What a format cannot hold that a ``.clf`` does (printed under its accuracy).
+_NOTES = {
+    ".cube": ("a .cube holds its shaper and lattice warp as one sampled 1-D LUT and the 3-D LUT "
+              "(65^3 at most in Resolve), not exact conversions: through a recolor up to 3.5x "
+              "further off in p99 than the default .clf on the bundled photographs "
+              "(docs/speed.md)"),
+    ".spi3d": ("a .spi3d holds a 3-D LUT on input 0 .. 1 only: no shaper, no lattice warp, no "
+               "exact conversions"),
+}
+
+def _write_clf(transform, head, size, shaper_size, path):
     transform.write(formatName="Academy/ASC Common LUT Format", fileName=path,
                     config=_raw_config())
 
 
-def _baker_config(transform, shaper):
+def _baker_config(transform, head):
     config = _raw_config()
-    for name, from_ref in (("section_input", None), ("shaper", shaper.transform()),
+    for name, from_ref in (("section_input", None), ("shaper", ocio.GroupTransform(head)),
                            ("section_output", transform)):
         space = ocio.ColorSpace(name=name)
         if from_ref is not None:
@@ -225,26 +236,27 @@ def _baker_config(transform, shaper):
     return config
 
 
-def _bake_with(format_name, transform, shaper, size, shaper_size, path):
+def _bake_with(format_name, transform, head, size, shaper_size, path):
+    # head: the ops before the 3-D LUT (shaper, warp), sampled into the file's 1-D shaper
     baker = ocio.Baker()
-    baker.setConfig(_baker_config(transform, shaper))
+    baker.setConfig(_baker_config(transform, head))
     baker.setFormat(format_name)
     baker.setInputSpace("section_input")
     baker.setTargetSpace("section_output")
     baker.setCubeSize(int(size))
-    if not shaper.is_identity:
+    if head:
         baker.setShaperSpace("shaper")
         baker.setShaperSize(int(shaper_size))
     with open(path, "w", encoding="ascii") as fh:
         fh.write(baker.bake())
 
 
-def _write_cube(transform, shaper, size, shaper_size, path):
-    _bake_with("resolve_cube", transform, shaper, size, shaper_size, path)
+def _write_cube(transform, head, size, shaper_size, path):
+    _bake_with("resolve_cube", transform, head, size, shaper_size, path)
 
 
-def _write_spi3d(transform, shaper, size, shaper_size, path):
-    _bake_with("spi3d", transform, shaper, size, shaper_size, path)
+def _write_spi3d(transform, head, size, shaper_size, path):
+    _bake_with("spi3d", transform, head, size, shaper_size, path)
 
 
 @dataclass(frozen=True)
@@ -254,12 +266,13 @@ class _Format:
     shapers: tuple | None = None  # allowed shaper names (None: any)
     auto: str | None = None       # shaper for "auto" (None: by the section's input)
     holds_ops: bool = False       # holds exact colour-space conversions around the LUT
+    warps: bool = False           # holds a lattice warp (a LUT1D after the shaper)
 
 
 #: Extension -> format: its name, writer and the shapers it can hold.
 FORMATS = NameTable("LUT format", {
-    ".clf": _Format("Academy/ASC Common LUT Format", _write_clf, holds_ops=True),
-    ".cube": _Format("Resolve cube (1-D shaper + 3-D)", _write_cube),
+    ".clf": _Format("Academy/ASC Common LUT Format", _write_clf, holds_ops=True, warps=True),
+    ".cube": _Format("Resolve cube (1-D shaper + 3-D)", _write_cube, warps=True),
     ".spi3d": _Format("Sony Imageworks spi3d", _write_spi3d, shapers=("linear",), auto="linear"),
 }, unknown="unsupported {what} {name}")
 
@@ -443,11 +456,14 @@ def _error_profile(encoded, err) -> np.ndarray:
     return np.maximum(profile, 0.1 * profile.max(axis=0, keepdims=True) + 1e-12)
 
 
-def _refine(evaluate, shaper, size, samples, log) -> _Candidate:
+def _refine(evaluate, shaper, size, samples, log, measure=None) -> _Candidate:
     """Bake ``shaper -> LUT3D`` and up to :data:`WARP_ROUNDS` warped variants, each round moving
     lattice planes (per channel, after the shaper) towards where the previous one erred most on
-    ``samples``; keep the one closest to :data:`TARGET` (the unwarped one when it is)."""
-    exact = evaluate(samples)
+    ``samples``; keep the one closest to :data:`TARGET` (the unwarped one when it is).
+    ``measure`` maps outputs to the values the error is measured in (the section's output space,
+    for a LUT baked on other values)."""
+    measure = measure or (lambda rgb: rgb)
+    exact = measure(evaluate(samples))
     encoded = samples if shaper.is_identity else \
         np.asarray(_through(preview_processor(shaper.transform()), samples))
     density = np.ones((WARP_BINS, 3))
@@ -456,7 +472,7 @@ def _refine(evaluate, shaper, size, samples, log) -> _Candidate:
         t0 = time.perf_counter()
         transform = _bake_warped(evaluate, shaper, size, None if rnd == 0 else
                                  _warp_table(density))
-        err = relative_error(_through(preview_processor(transform), samples), exact)
+        err = relative_error(measure(_through(preview_processor(transform), samples)), exact)
         cand = _Candidate(transform, rnd, (float(err.max()), float(np.percentile(err, 99))),
                           time.perf_counter() - t0)
         log.debug(f"bake: lattice {'without warp' if rnd == 0 else f'warp round {rnd}'}: max "
@@ -473,6 +489,18 @@ def _refine(evaluate, shaper, size, samples, log) -> _Candidate:
         profile = _error_profile(encoded, err)
         density *= np.sqrt(profile / profile.mean(axis=0))
     return best
+
+
+def _lattice(evaluate, shaper, size, samples, fmt, warp, log, measure=None) -> tuple:
+    """``(GroupTransform([shaper, (warp,) LUT3D]), warp entries)``: refined by :func:`_refine`
+    where the format holds a warp, ``warp`` asks for one and the section's input renders."""
+    if not (fmt.warps and warp and samples is not None):
+        return bake_lut(evaluate, shaper, size), 0
+    best = _refine(evaluate, shaper, size, samples, log, measure)
+    kept = f"of warp round {best.round}" if best.round else "without warp"
+    log.debug(f"bake: kept the lattice {kept} (closest to the target max {TARGET[0]:g}, "
+              f"p99 {TARGET[1]:g})")
+    return best.transform, (WARP_ENTRIES if best.round else 0)
 
 
 def _through(processor, rgb) -> np.ndarray:
@@ -574,8 +602,8 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         A :class:`~trinodes.progress.Log`: at ``debug`` it says what size, shaper, format,
         sampling and lattice warp were chosen and why, and how long each step took.
     warp
-        For a ``.clf`` of a section whose input renders: refine a lattice warp (a ``LUT1D``
-        between the shaper and the 3-D LUT) on that input, and keep it where it is closer to
+        For a ``.clf`` or ``.cube`` of a section whose input renders: refine a lattice warp (a
+        ``LUT1D`` between the shaper and the 3-D LUT) on that input, and keep it where it is closer to
         :data:`TARGET` than the even lattice. ``False``: the even lattice (as ``preview``).
 
     Returns
@@ -626,14 +654,7 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
         chosen, why = _pick_shaper(color, section_space, fmt, ext, shaper, samples)
         log.debug(f"bake: shaper {chosen.name} (input {chosen.lo:g} .. {chosen.hi:g}; {why})")
         notes = _check_domain(samples, chosen, ext, allow_clip, "the section's input")
-        if fmt.holds_ops and samples is not None and warp:
-            best = _refine(evaluate, chosen, size, samples, log)
-            lut, warp_entries = best.transform, (WARP_ENTRIES if best.round else 0)
-            kept = f"of warp round {best.round}" if best.round else "without warp"
-            log.debug(f"bake: kept the lattice {kept} (closest to the target max {TARGET[0]:g}, "
-                      f"p99 {TARGET[1]:g})")
-        else:
-            lut = bake_lut(evaluate, chosen, size)
+        lut, warp_entries = _lattice(evaluate, chosen, size, samples, fmt, warp, log)
         transforms = [lut]
         if converted:
             transforms.insert(0, _conversion(color, file_space, section_space))
@@ -655,11 +676,16 @@ def bake_section(graph, from_node, to_node, path, size: int | None = None, shape
             out = evaluate(color.apply(to_section, points))
             return out if back is None else color.apply(back, out)
 
-        transform = bake_lut(in_file_space, chosen, size)
+        to_out = None if file_out_space == out_space else \
+            color.processor(file_out_space, out_space)
+        lut, warp_entries = _lattice(in_file_space, chosen, size, file_samples, fmt, warp, log,
+                                     None if to_out is None else
+                                     (lambda rgb: color.apply(to_out, rgb)))
+        transform = lut
     baked = time.perf_counter()
     try:
         with atomic_path(str(path)) as tmp:
-            fmt.write(transform, chosen, size, shaper_size, tmp)
+            fmt.write(transform, list(lut)[:-1], size, shaper_size, tmp)
     except OSError as exc:
         raise ValidationError([Issue("-o", f"cannot write {path}: {exc.strerror or exc}")]) \
             from None

@@ -48,8 +48,8 @@ def add_bake_args(parser) -> None:
                         help="write a file whose input domain does not hold the section's input "
                              "(a warning instead of an error)")
     parser.add_argument("--no-warp", dest="warp", action="store_false",
-                        help=".clf: keep the lattice even (as preview) instead of refining a "
-                             "lattice warp (a LUT1D after the shaper) on the section's input")
+                        help=".clf, .cube: keep the lattice even (as preview) instead of refining "
+                             "a lattice warp (a LUT1D after the shaper) on the section's input")
     parser.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                         help="override a parameter; VALUE is JSON when it parses (repeatable)")
 
