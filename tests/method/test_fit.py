@@ -284,7 +284,7 @@ def test_bins_as_tuple():
     img, verts, white = render_spheres(HUES[3], size=40)
     s = fit_structure(img, k=3, bins=(360, 16, 16))
     assert s.meta["fit"]["bins"] == [360, 16, 16]
-    assert fit_structure(img, k=3).meta["fit"]["bins"] == [720, 32, 32]
+    assert fit_structure(img, k=3).meta["fit"]["bins"] == list(fit_module.DEFAULT_BINS)
     assert_one_vertex_per_hue(s, true_angles(verts, white))
 
 
@@ -382,7 +382,8 @@ def spec_fit(colors, init, tol_deg=0.01, max_iterations=100, min_chroma=0.02):
 def _auto_init_vertices(img, k):
     """The automatic initial vertices of ``fit_structure`` (default axis and bins)."""
     fr = Frame.from_axis()
-    cloud = fit_module._histogram_cloud(*fit_module._flatten(img, None), fr, 0.02, 64)
+    cloud = fit_module.Binned(*fit_module._flatten(img, None), fr, 0.02,
+                              fit_module.DEFAULT_BINS).cells
     th, r, h = fit_module._auto_init(cloud, fr, k, fit_module._HueHistogram(cloud, fr))
     return fr.from_cylindrical(th, r, h)
 
@@ -435,3 +436,80 @@ def test_a_detected_cycle_is_damped_and_runs_to_the_limit(monkeypatch):
     np.testing.assert_allclose(thetas[:3], [math.radians(0.1), -a, a])   # plain: a 2-cycle
     assert thetas[3] == pytest.approx(a + 0.5 * (-2 * a))                # then halved steps
     assert abs(thetas[-1]) < 0.1 * a                                     # towards the boundary
+
+
+# ---- the binned fit on noisy content: cells split into pixels near the boundaries -------------
+
+
+def noisy_frame(width, height, seed):
+    """Smooth colour fields times ``1 + 0.05 N(0, 1)`` per channel (benchmarks/run.py)."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
+    y /= height
+    x /= width
+    out = np.empty((height, width, 3), np.float32)
+    for c in range(3):
+        fx, fy, ph = rng.uniform(0.5, 3.0), rng.uniform(0.5, 3.0), rng.uniform(0, 2 * np.pi)
+        out[..., c] = 0.5 + 0.4 * (np.sin(2 * np.pi * (fx * x + fy * y) + ph)
+                                   * np.cos(2 * np.pi * fy * x - ph))
+    out *= 1.0 + 0.05 * rng.standard_normal((height, width, 3), dtype=np.float32)
+    return np.clip(out, 0.0, 1.0, out=out)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_binned_follows_the_every_pixel_fit_on_noisy_content(seed):
+    img = noisy_frame(480, 270, seed)
+    sb = fit_structure(img, k=3)
+    su = fit_structure(img, k=3, binned=False)
+    assert angle_error_deg(sb.angles(), su.angles()).max() < 0.005
+    assert sb.meta["fit"]["iterations"] == su.meta["fit"]["iterations"]
+    assert sb.meta["fit"]["points"] < 0.5 * su.meta["fit"]["points"]   # mostly cells
+    np.testing.assert_allclose(sb.meta["fit"]["share"], su.meta["fit"]["share"], atol=1e-9)
+
+
+def test_binned_noisy_fit_is_bitwise_independent_of_the_thread_count():
+    import numba
+
+    img = noisy_frame(480, 270, 2)
+    before = numba.get_num_threads()
+    out = []
+    try:
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            for kw in ({"k": 3}, {"k": 3, "fit_extent": True}, {"k": None}):
+                out.append(json.dumps(fit_structure(img, **kw).to_dict(), allow_nan=False))
+    finally:
+        numba.set_num_threads(before)
+    assert out[:3] == out[3:]
+
+
+def test_binned_cells_split_back_into_every_pixel():
+    img = noisy_frame(300, 200, 1)
+    fr = Frame.from_axis()
+    px, mask = fit_module._flatten(img, None)
+    binned = fit_module.Binned(px, mask, fr, 0.02, fit_module.DEFAULT_BINS)
+    every = fit_module._pixel_cloud(px, mask, fr, 0.02)
+    pixels, owner = binned.pixels(np.ones(binned.cells.points.shape[0], bool), True)
+    assert pixels.points.shape == every.points.shape
+    assert pixels.weights.sum() == pytest.approx(every.weights.sum(), rel=1e-12)
+    np.testing.assert_array_equal(np.sort(pixels.points.view(np.uint32).ravel()),
+                                  np.sort(every.points.view(np.uint32).ravel()))
+    # each cell's mean is that of the pixels fetched for it
+    w = np.bincount(owner[owner >= 0], pixels.weights[owner >= 0],
+                    minlength=binned.cells.weights.shape[0])
+    np.testing.assert_allclose(w, binned.cells.weights, rtol=1e-9)
+    assert binned.has_outside == bool(np.any(owner < 0))
+
+
+def test_color_histogram_counts_pixels_outside_the_sampled_range():
+    rng = np.random.default_rng(0)
+    img = rng.uniform(0.2, 0.6, (1 << 18, 3)).astype(np.float32)
+    img[12345] = (3.0, 0.1, 0.1)           # far outside: the range sample misses it
+    img[54321] = (0.05, 0.05, 2.5)
+    means, w = color_histogram(img)
+    f = Frame.from_axis()
+    _, r, _ = f.to_cylindrical(img.astype(np.float64))
+    expected = np.minimum(1.0, r / (0.02 * f.L))
+    assert w.sum() == pytest.approx(expected.sum(), rel=1e-9)
+    np.testing.assert_allclose((means * w[:, None]).sum(axis=0),
+                               (img * expected[:, None]).sum(axis=0), rtol=1e-6)

@@ -58,7 +58,9 @@ def test_a_population_split_in_three_is_found_and_merged():
     rgb = _one_population()
     s = fit_structure(rgb, k=3)
     pairs = coincident_pairs(rgb, s)
-    assert [p["pair"] for p in pairs] == [[0, 1]] and pairs[0]["separation_deg"] < 5.0
+    # the vertices at about 15, 20 and 25 deg: both neighbouring pairs coincide (the every-pixel
+    # fit, which the binned one follows; the histogram of old found only the first)
+    assert [0, 1] in [p["pair"] for p in pairs] and all(p["separation_deg"] < 5.0 for p in pairs)
     merged = merge_coincident(rgb, s)
     assert merged.k < s.k and coincident_pairs(rgb, merged) == []
     assert merged.meta["fit"]["coincident_merged"][0]["separation_deg"] < 5.0

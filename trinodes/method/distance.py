@@ -34,6 +34,8 @@ number of points, added in chunk order.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from trinodes.errors import StructureError
@@ -296,6 +298,12 @@ def _triangle(b, w, t):
     return tri, bool(flat)
 
 
+@functools.lru_cache(maxsize=16)
+def _axis_frame(black, white):
+    """The frame of an axis (kept: the fit asks for the same one at every iteration)."""
+    return Frame.from_axis(black, white)
+
+
 def structure_params(black, white, vertices):
     """Frame and per-triangle constants the structure kernels take.
 
@@ -319,7 +327,8 @@ def structure_params(black, white, vertices):
     ((13,), (2, 6), [0.0, 1.0])
     """
     try:
-        frame = Frame.from_axis(black, white)
+        frame = _axis_frame(tuple(np.asarray(black, np.float64).reshape(3).tolist()),
+                            tuple(np.asarray(white, np.float64).reshape(3).tolist()))
     except ValueError as exc:
         raise StructureError(f"white: {exc}") from None
     theta, r, h = frame.to_cylindrical(np.asarray(vertices, dtype=np.float64).reshape(-1, 3))

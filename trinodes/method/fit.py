@@ -14,16 +14,19 @@ Pipeline
    ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a mask
    ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the reference) fits
    every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
-   axis frame, hue x radius x height (default 720 x 32 x 32: hue cells of 0.5°; radius and height
-   cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the darks,
-   over the ranges of a sample of at most 2**21 pixels, pixels outside falling in the edge
-   cells): each cell sits at the weighted mean colour of its pixels
-   and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
-   share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
-   sensitive (:mod:`trinodes.method.histogram` builds it in two passes over the pixels); the
-   histogram is bitwise the same whatever the thread count (as is the whole fit:
-   the assignment sums use a chunking fixed by the number of points, see
-   :func:`trinodes.method.distance.assign_accumulate`).
+   axis frame (:mod:`trinodes.method.histogram`; default 360 hue x 16 radius x 8 height cells),
+   each at the weighted mean colour of its pixels with the sum of their weights, except near the
+   nearest-triangle boundaries: at every iteration (the vertices of that iterate), a cell whose
+   eight corners do not all have the same nearest triangle is *ambiguous* and is replaced by its
+   pixels (fetched from the image once, when first needed), as are the few pixels outside the
+   grid's sampled range. Where no boundary crosses a cell without separating two of its corners
+   (the cells are small next to the curvature of the boundaries), every cell taken whole has all
+   its pixels in one triangle, so each iteration's per-triangle sums, and hence the whole
+   iteration, are those of the every-pixel fit (to float64 rounding): on the noisy benchmark
+   frames the binned and every-pixel fits agree to 1e-4°, with the same number of iterations.
+   The histogram, the fetched pixels and the order of the cloud are bitwise the same whatever
+   the thread count (as is the whole fit: the assignment sums use a chunking fixed by the number
+   of points, see :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
    ``theta_i <- theta(m_i)`` keeping ``r_i, h_i``, until the largest move is below
@@ -72,9 +75,10 @@ from trinodes.method.distance import assign_accumulate
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method.histogram import (
     DEFAULT_BINS,
+    Binned,
+    Cloud,
     _bin_shape,
     _flatten,
-    _histogram_cloud,
     _pixel_cloud,
     color_histogram,
 )
@@ -306,7 +310,7 @@ def _labels_key(labels):
     return hashlib.blake2b(np.ascontiguousarray(labels).tobytes(), digest_size=16).digest()
 
 
-def _iterate(cloud, frame, state, tolerance, max_iterations):
+def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
     """Turn the vertices to their triangles' weighted means until they stop moving.
 
     The update is METHOD.md's ``theta_i <- theta(m_i)``, run as it is until it converges (the
@@ -320,11 +324,16 @@ def _iterate(cloud, frame, state, tolerance, max_iterations):
     updates running. Damping keeps the fixed points; converged still means the undamped move is
     below ``tolerance``. A fit that does not converge runs all ``max_iterations`` updates and
     ends at the vertices where the move was smallest.
+
+    ``refine`` (the binned fit, :class:`_Refined`) gives the cloud of each iterate: the cells,
+    those a boundary may cross split into their pixels (a function of the vertices, so a cycle
+    of the iteration still repeats its assignments).
     """
     state.converged = False
     step, stall, best, best_theta = 1.0, 0, np.inf, state.theta
     damped, seen = False, set()
     for done in range(max_iterations):
+        cloud = cloud if refine is None else refine.cloud_at(frame, state)
         moves = _moves(cloud, frame, state)
         move = float(np.max(np.abs(moves), initial=0.0))
         if move < best:
@@ -350,24 +359,26 @@ def _iterate(cloud, frame, state, tolerance, max_iterations):
     if not state.converged:
         state.theta = best_theta
     state.theta = _wrap(state.theta)
+    cloud = cloud if refine is None else refine.cloud_at(frame, state)
     state.labels, _, state.wsum, state.dsum = _assign(cloud, frame, state)
     return state
 
 
-def _fit_extent(cloud, frame, state, tolerance, max_iterations):
+def _fit_extent(cloud, frame, state, tolerance, max_iterations, refine=None):
     """Angular fit, then alternate extents (EXTENT_RULE) and angular fits until they settle."""
-    _iterate(cloud, frame, state, tolerance, max_iterations)
+    _iterate(cloud, frame, state, tolerance, max_iterations, refine)
     for _ in range(_EXTENT_ROUNDS):
+        cloud = cloud if refine is None else refine.cloud
         r, h = _extents(cloud, frame, state.labels, len(state.theta), state.r, state.h)
         change = max(np.max(np.abs(r - state.r)), np.max(np.abs(h - state.h))) / frame.L
         state.r, state.h = r, h
-        _iterate(cloud, frame, state, tolerance, max_iterations)
+        _iterate(cloud, frame, state, tolerance, max_iterations, refine)
         if change < _EXTENT_TOL:
             break
     return state
 
 
-def _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit):
+def _reseed_merged(state, hist, fit):
     """Auto init only: re-seed the weaker of two merged vertices elsewhere and refit."""
     for _ in range(len(state.theta)):
         merged = _merged_pairs(state.theta)
@@ -378,8 +389,67 @@ def _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit):
         others = np.delete(state.theta, drop)
         state.theta = state.theta.copy()
         state.theta[drop] = hist.farthest_mass(others)
-        fit(cloud, frame, state, tolerance, max_iterations)
+        fit(state)
     return state
+
+
+class _Refined:
+    """The binned fit's cloud at given vertices: the histogram's cells, those a boundary may cross
+    replaced by their pixels (see the module docstring, "Pipeline").
+
+    A cell is *ambiguous* at some vertices when the nearest triangles of its eight corners are
+    not all one. :meth:`cloud_at` gives the cells not ambiguous there, then the pixels of those
+    that are (and the pixels outside the grid's range), in a fixed order: the order in which
+    they were first needed, then pixel order. Pixels are fetched from the image once, for the
+    ambiguous cells.
+    """
+
+    def __init__(self, binned):
+        self.binned = binned
+        n = binned.cells.points.shape[0]
+        self.fetched = np.zeros(n, bool)
+        self.parts = []   # fetched pixels and the cell (row of binned.cells) of each, -1: outside
+        self.cloud, self._split = binned.cells, None
+        self._corners = None
+
+    def _ambiguous(self, frame, state):
+        """Cells (of :attr:`binned`) whose corners do not all share a nearest triangle."""
+        if self._corners is None:
+            self._corners = self.binned.corners()
+        points, at = self._corners
+        verts = frame.from_cylindrical(state.theta, state.r, state.h)
+        labels = assign_accumulate(points, np.zeros(points.shape[0]), frame.black, frame.white,
+                                   verts)[0][at]
+        return np.any(labels != labels[:, :1], axis=1)
+
+    def _fetch(self, cells, outside):
+        pixels, owner = self.binned.pixels(cells, outside)
+        # the pixels come cell by cell: keep where each cell's run starts
+        starts = np.flatnonzero(np.diff(owner, prepend=-2))
+        self.parts.append((pixels, owner[starts], starts, np.diff(starts, append=owner.shape[0])))
+        self.fetched |= cells
+
+    def cloud_at(self, frame, state):
+        """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`)."""
+        split = self._ambiguous(frame, state)
+        outside = not self.parts and self.binned.has_outside
+        missing = split & ~self.fetched
+        if missing.any() or outside:
+            self._fetch(missing, outside)
+        elif self._split is not None and np.array_equal(split, self._split):
+            return self.cloud
+        self._split = split
+        cells = self.binned.cells
+        whole = np.flatnonzero(~split)
+        points, weights = [cells.points[whole]], [cells.weights[whole]]
+        for pixels, rows, starts, counts in self.parts:
+            use = np.where(rows >= 0, split[rows], True)
+            lo, n = starts[use], counts[use]
+            take = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(n.sum())
+            points.append(pixels.points[take])
+            weights.append(pixels.weights[take])
+        self.cloud = Cloud(np.concatenate(points), np.concatenate(weights))
+        return self.cloud
 
 
 # --------------------------------------------------------------------------------------------
@@ -491,21 +561,30 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     _check_params(k, min_chroma, tolerance_deg, max_iterations)
     frame = _resolve_axis(black, white, init)
     px, mask = _flatten(colors, weights)
-    hist_cloud = _histogram_cloud(px, mask, frame, min_chroma, bins)
+    histogram = Binned(px, mask, frame, min_chroma, bins)
+    hist_cloud = histogram.cells
     if not _has_chroma(hist_cloud, frame):
         raise StructureError("colors: image has no chromatic pixels to fit "
                              "(all black or grey, non-finite or masked out)")
-    cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
     tolerance = math.radians(tolerance_deg)
-    fit = _fit_extent if fit_extent else _iterate
+    refined = _Refined(histogram) if binned else None
+    if not binned:
+        cloud = _pixel_cloud(px, mask, frame, min_chroma)
+        del histogram.cid  # not needed: the fit runs on every pixel
+    fit_one = _fit_extent if fit_extent else _iterate
+
+    def fit(state):
+        now = refined.cloud if binned else cloud
+        return fit_one(now, frame, state, tolerance, max_iterations, refined)
+
     if init is None:
         hist = _HueHistogram(hist_cloud, frame)
-        state = _State(*_auto_init(hist_cloud, frame, k, hist))
-        fit(cloud, frame, state, tolerance, max_iterations)
-        _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit)
+        state = fit(_State(*_auto_init(hist_cloud, frame, k, hist)))
+        _reseed_merged(state, hist, fit)
     else:
-        state = _State(*_user_init(init, k, frame))
-        fit(cloud, frame, state, tolerance, max_iterations)
+        state = fit(_State(*_user_init(init, k, frame)))
+    if binned:
+        cloud = refined.cloud
 
     meta, names = {}, None
     if isinstance(init, Structure):

@@ -6,19 +6,23 @@ The compact weighted point cloud the binned fit runs on (METHOD.md, "Fitting": a
 counts as its pixel count), and its pooled form for fits over strips (streaming) or over several
 frames (shot modes).
 
-Public API: :func:`color_histogram`, :class:`PooledHistogram`, :class:`Cloud`,
-:data:`DEFAULT_BINS`, :data:`MAX_POOLED_POINTS`.
+Public API: :func:`color_histogram`, :class:`PooledHistogram`, :class:`Cloud`, :class:`Binned`,
+:data:`DEFAULT_BINS`, :data:`POOLED_BINS`, :data:`MAX_POOLED_POINTS`.
 
 A pixel's weight is ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or
 mask value, or a mask ``<= 0``, weigh nothing. The histogram's cells are those of a cylindrical
-grid in the axis frame, hue x radius x height (default 720 x 32 x 32: hue cells of 0.5°; radius
-and height cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the
-darks, over the ranges of a sample of at most 2**21 pixels, pixels outside falling in the edge
-cells): each occupied cell sits at the weighted mean colour of its pixels and weighs the sum of
-their weights. Two numba passes (plus the range sample) build it: the cell and weight of every
-pixel (float32, branch-free, SIMD: a few ns a pixel), then the float64 sums of every cell in
-pixel order, the cells split between threads (balanced on a sample); so the histogram is
-bitwise the same whatever the thread count.
+grid in the axis frame, hue x radius x height (:data:`DEFAULT_BINS`: 360 x 16 x 8, hue cells of
+1°; radius and height cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis
+and in the darks), over the ranges of a sample of at most 2**16 pixels widened by 1 %: each
+occupied cell sits at the weighted mean colour of its pixels and weighs the sum of their
+weights. One numba pass builds it (after the range sample): per block of pixels, the cell of
+every pixel (float32, branch-free, SIMD), then the float64 sums of its cell, in pixel order,
+into the sums of its chunk of pixels; the chunks (at most 8) are fixed by the image and grid
+sizes and added in chunk order, so the histogram is bitwise the same whatever the thread count.
+The cell of every pixel is kept (:class:`Binned`), so that the fit can split chosen cells back
+into their pixels (a counting sort of the pixels by cell, made when first needed); the few
+pixels outside the sampled range are set apart (the fit takes them as pixels;
+:func:`color_histogram` counts them in the edge cells they are clamped to).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
     JIT_EXACT,
     TWO_PI,
     const_tuple,
+    fast_atan2,
     frame_consts,
     frame_coords,
     njit,
@@ -46,16 +51,24 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
 )
 from trinodes.method.frame import Frame
 
-__all__ = ["color_histogram", "PooledHistogram", "Cloud", "DEFAULT_BINS", "MAX_POOLED_POINTS"]
+__all__ = ["color_histogram", "PooledHistogram", "Cloud", "Binned", "DEFAULT_BINS", "POOLED_BINS",
+           "MAX_POOLED_POINTS"]
 
-_RANGE_SAMPLES = 1 << 21  # pixels sampled for the histogram's radius and height range
+_RANGE_SAMPLES = 1 << 16  # pixels sampled for the histogram's radius and height range
+_RANGE_PAD = 0.01  # the sampled range widened by this, in sqrt(r) and sign(h) sqrt(|h|)
 
-#: Default detail of the binned fit's histogram: ``bins=n`` means ``n * 45 // 4`` hue cells and
-#: ``n // 2`` radius and height cells, so 64 gives ``(720, 32, 32)`` (hue cells of 0.5°).
-DEFAULT_BINS = 64
+#: Default detail of the binned fit's histogram, ``(hue, radius, height)`` cells: hue cells of 1°.
+#: ``bins=n`` means ``n * 45 // 4`` hue cells and ``n // 2`` radius and height cells, so 64 gives
+#: ``(720, 32, 32)``.
+DEFAULT_BINS = (360, 16, 8)
+
+#: Default detail of a :class:`PooledHistogram` (whose fit has no pixels to split cells into).
+POOLED_BINS = 64
 
 _MAX_CELLS = 1 << 24
-_BALANCE_SAMPLES = 1 << 18  # pixels sampled to split the histogram's cells between threads
+_BIN_CHUNKS = 8         # most chunks of pixels summed apart (each with its own cell sums)
+_BIN_BYTES = 32 << 20   # most memory for those sums
+_BIN_CHUNK_MIN = 1 << 16
 
 _JIT = JIT_EXACT
 
@@ -114,46 +127,38 @@ def _range_kernel(px, mask, has_mask, fp, inv_rmin, nchunks, stride):
 
 
 @njit(inline="always", **JIT)
-def _cell_angle(x, y):
-    """``atan2(y, x) mod 2 pi`` within 0.22°, monotonic (octant reduction, quadratic atan):
-    where the hue cells are cut, branch-free float32."""
-    ax = abs(x)
-    ay = abs(y)
-    hi = max(ax, ay)
-    z = min(ax, ay) / max(hi, F32(1e-30))
-    t = z * (F32(0.25 * np.pi) + F32(0.273) * (F1 - z))   # atan(z) on [0, 1], increasing
-    t = F32(0.5 * np.pi) - t if ay > ax else t
-    t = F32(np.pi) - t if x < F0 else t
-    t = F32(TWO_PI) - t if y < F0 else t
-    return t if hi > F0 else F0
-
-
-@njit(inline="always", **JIT)
 def _cell_one(c0, c1, c2, m, fs, g):
-    """``(cell, weight)`` of one pixel, float32 and branch-free; ``(-1, 0)`` if it weighs
-    nothing (non-finite, masked out, or on the axis with the chroma ramp)."""
+    """``(code, weight)`` of one pixel, float32 and branch-free: ``code`` is its cell, ``-2 - cell``
+    if it lies outside the grid's radius or height range (``cell`` is then the clamped edge
+    cell), ``-1`` (weight 0) if it weighs nothing (non-finite, masked out, or on the axis with
+    the chroma ramp)."""
     inv32, hue_scale, r_scale, h_lo, h_scale, n_hue, n_r, n_h, ir, ih = g
     x, y, h, _, _, _ = frame_coords(c0, c1, c2, fs)
     r = np.sqrt(x * x + y * y)
     w = m * min(F1, r * inv32) if inv32 > F0 else m
     ok = (r - r == F0) & (h - h == F0) & (m - m == F0) & (w > F0)   # finite, weighs
-    ang = _cell_angle(x, y)
+    ang = fast_atan2(y, x)
+    ang = ang + F32(TWO_PI) if ang < F0 else ang
     i = min(max(ang * hue_scale, F0), n_hue - F1)
-    j = min(np.sqrt(r) * r_scale, n_r - F1)
+    j = np.sqrt(r) * r_scale
     sh = np.sqrt(abs(h))
     sh = -sh if h < F0 else sh
-    k = min(max((sh - h_lo) * h_scale, F0), n_h - F1)
+    k = (sh - h_lo) * h_scale
+    inside = (j < n_r) & (k >= F0) & (k < n_h)
+    j = min(j, n_r - F1)
+    k = min(max(k, F0), n_h - F1)
     i = i if ok else F0
     j = j if ok else F0
     k = k if ok else F0
     code = (np.int32(i) * ir + np.int32(j)) * ih + np.int32(k)
+    code = code if inside else np.int32(-2) - code
     return (code if ok else np.int32(-1)), (w if ok else F0)
 
 
 @njit(**JIT)
 def _cell_block(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
-    """Cell and weight of a block of pixels (flat float32 ``px``), SIMD (the loops count from 0,
-    so that no index can be negative)."""
+    """Codes and weights of a block of pixels (flat float32 ``px``), SIMD (the loops count from
+    0, so that no index can be negative)."""
     g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
          F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
     if has_mask:            # two loops, so that neither has a branch
@@ -164,47 +169,61 @@ def _cell_block(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
             cid[n], wts[n] = _cell_one(px[3 * n], px[3 * n + 1], px[3 * n + 2], F1, fs, g)
 
 
-@njit(parallel=True, **JIT)
-def _cell_kernel(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
-    """Cell (-1: the pixel weighs nothing) and weight of every pixel into ``cid`` and ``wts``.
-
-    ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``; radius and height cells are even
-    in ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` (finer in the darks and near the axis).
-    """
-    n_px = px.shape[0] // 3
-    for b in prange((n_px + BLOCK - 1) // BLOCK):
-        lo = b * BLOCK
-        hi = min(n_px, lo + BLOCK)
-        _cell_block(px[3 * lo:3 * hi], mask[lo:hi] if has_mask else mask, has_mask, fs,
-                    inv_rmin, grid, cid[lo:hi], wts[lo:hi])
-
-
 @njit(parallel=True, **_JIT)
-def _sum_kernel(px, mask, has_mask, fp, inv_rmin, wts, cid, bounds, n_cells):
-    """``sum w c`` and ``sum w`` of every cell, in pixel order: the same for any ``bounds``.
+def _bin_kernel(px, flat, mask, has_mask, fs, fp, inv_rmin, grid, cid, acc, count):
+    """Code of every pixel into ``cid`` (see :func:`_cell_one`) and, per chunk ``c`` of pixels,
+    ``sum w c`` and ``sum w`` of every cell into ``acc[c]`` and its number of pixels into
+    ``count[c]`` (pixels outside the grid's range into the last row), in pixel order.
 
-    Part ``p`` owns the cells ``[bounds[p], bounds[p + 1])`` (cut so that the parts hold about as
-    many pixels of a sample) and scans every pixel in order, adding those of its cells; so each
-    cell's sum is the same sequence of floating-point additions as a serial pass, whatever the
-    thread count. A weight is the mask value, or, where the chroma ramp acts (the float32 weight
-    differs from it), the ramp recomputed in float64.
+    ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``. The chunks are fixed by the
+    shape of ``acc`` (not by the thread count), so the sums are bitwise the same however many
+    threads run them. A weight is the mask value, or, where the chroma ramp acts (the float32
+    weight differs from it), the ramp recomputed in float64, as for the every-pixel fit.
     """
-    acc = np.zeros((n_cells, 4))
-    for p in prange(bounds.shape[0] - 1):
-        lo, hi = bounds[p], bounds[p + 1]
-        for n in range(cid.shape[0]):
-            cell = cid[n]
-            if cell >= lo and cell < hi:
+    n_px = cid.shape[0]
+    nchunks, n_cells = acc.shape[0], acc.shape[1] - 1
+    n_blocks = (n_px + BLOCK - 1) // BLOCK
+    step = (n_blocks + nchunks - 1) // nchunks
+    for c in prange(nchunks):
+        wts = np.empty(BLOCK, np.float32)
+        for b in range(c * step, min(n_blocks, (c + 1) * step)):
+            lo = b * BLOCK
+            hi = min(n_px, lo + BLOCK)
+            _cell_block(flat[3 * lo:3 * hi], mask[lo:hi] if has_mask else mask, has_mask, fs,
+                        inv_rmin, grid, cid[lo:hi], wts)
+            for n in range(lo, hi):
+                code = cid[n]
+                if code == -1:
+                    continue
+                cell = code if code >= 0 else n_cells
                 m = float(mask[n]) if has_mask else 1.0
-                w = float(wts[n])
+                w = float(wts[n - lo])
                 if w != m:
                     _, _, r, h = _cylinder(px, n, fp)
                     w = _weight(m, r, h, inv_rmin)
-                acc[cell, 0] += w * float(px[n, 0])
-                acc[cell, 1] += w * float(px[n, 1])
-                acc[cell, 2] += w * float(px[n, 2])
-                acc[cell, 3] += w
-    return acc
+                acc[c, cell, 0] += w * float(px[n, 0])
+                acc[c, cell, 1] += w * float(px[n, 1])
+                acc[c, cell, 2] += w * float(px[n, 2])
+                acc[c, cell, 3] += w
+                count[c, cell] += 1
+
+
+@njit(parallel=True, **_JIT)
+def _order_kernel(cid, n_cells, at, order):
+    """The pixels sorted by cell (pixel order within a cell; those weighing nothing left out,
+    those outside the grid's range last): a counting sort in the chunks of pixels of
+    :func:`_bin_kernel`, ``at`` (chunks x (n_cells + 1)) being where each chunk's pixels of each
+    cell start in ``order``."""
+    n_px = cid.shape[0]
+    nchunks = at.shape[0]
+    step = ((n_px + BLOCK - 1) // BLOCK + nchunks - 1) // nchunks * BLOCK
+    for c in prange(nchunks):
+        for n in range(c * step, min(n_px, (c + 1) * step)):
+            code = cid[n]
+            if code != -1:
+                cell = code if code >= 0 else n_cells
+                order[at[c, cell]] = n
+                at[c, cell] += 1
 
 
 # --------------------------------------------------------------------------------------------
@@ -284,39 +303,144 @@ def _bin_shape(bins):
     return shape
 
 
+def _bin_chunks(n_px, n_cells):
+    """Chunks of pixels the histogram is summed in (each with its own sums): from the sizes only,
+    at most ``_BIN_CHUNKS`` and ``_BIN_BYTES`` of sums, at least ``_BIN_CHUNK_MIN`` pixels each."""
+    by_memory = _BIN_BYTES // (32 * (n_cells + 1))
+    return int(max(1, min(_BIN_CHUNKS, by_memory, n_px // _BIN_CHUNK_MIN)))
+
+
+class Binned:
+    """The cylindrical histogram of an image (see the module docstring), with the cell of every
+    pixel kept, so that chosen cells can be split back into their pixels (the refined fit).
+
+    ``cells`` is the :class:`Cloud` of the occupied cells (mean colour, total weight), ``index``
+    their cell numbers, ``sums`` their float64 ``sum w c, sum w``; ``has_outside`` whether some
+    pixel lies outside the grid's radius or height range (its weight is in no cell;
+    :meth:`pixels` gives such pixels).
+    """
+
+    def __init__(self, px, mask, frame, min_chroma, bins):
+        args = _kernel_args(px, mask, frame, min_chroma)
+        self._args, self.frame = args, frame
+        self.shape = shape = _bin_shape(bins)
+        n_cells = int(np.prod(shape))
+        # the grid spans a sample of the pixels (a little widened); the few outside are set apart
+        nchunks = max(1, min(num_threads(), px.shape[0]))
+        stride = max(1, px.shape[0] // _RANGE_SAMPLES)
+        rng = _range_kernel(*args, nchunks, stride)
+        if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
+            rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
+        r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
+        self.cid = np.full(px.shape[0], -1, dtype=np.int32)
+        self.has_outside, self._order, self._count = False, None, None
+        if not h_hi >= h_lo:  # nothing weighs
+            self.index, self.sums = np.zeros(0, np.int64), np.zeros((0, 4))
+            self.cells = Cloud(np.zeros((0, 3), np.float32), np.zeros(0))
+            return
+        sr = math.sqrt(r_hi) * (1.0 + _RANGE_PAD)
+        r_scale = shape[1] / sr if sr > 0 else 0.0
+        h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
+        pad = _RANGE_PAD * max(h_hi - h_lo, abs(h_lo), abs(h_hi))
+        h_lo, h_hi = h_lo - pad, h_hi + pad
+        h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
+        self.grid = grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale])
+        px2, mask32, has_mask, fp, inv_rmin = args
+        acc = np.zeros((_bin_chunks(px.shape[0], n_cells), n_cells + 1, 4))
+        self._count = np.zeros(acc.shape[:2], np.int64)
+        _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, const_tuple(frame_consts(frame)),
+                    fp, inv_rmin, const_tuple(grid), self.cid, acc, self._count)
+        sums = acc[0]
+        for c in range(1, acc.shape[0]):  # a fixed order (numpy's own is not specified)
+            sums += acc[c]
+        self.has_outside = bool(sums[-1, 3] > 0)
+        self.index = np.flatnonzero(sums[:-1, 3] > 0)
+        self.sums = cells = sums[self.index]
+        self.cells = Cloud(np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32),
+                           cells[:, 3].copy())
+
+    def pixels(self, split, outside):
+        """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
+        if ``outside``, those outside the grid: a :class:`Cloud` (cell by cell, in pixel order
+        within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each."""
+        if self._order is None:
+            self._sort()
+        order, first, last = self._order
+        rows = np.flatnonzero(split)
+        if outside:
+            rows = np.append(rows, len(first) - 1)   # the last bucket: outside the grid
+        lo = first[rows]
+        count = last[rows] - lo
+        idx = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+        pick = order[idx]
+        px2, mask32, has_mask, fp, inv_rmin = self._args
+        points = np.ascontiguousarray(px2[pick])
+        weights = np.empty(pick.shape[0])
+        _weights_kernel(points, mask32[pick] if has_mask else mask32, has_mask, fp, inv_rmin,
+                        weights)
+        owner = np.repeat(np.where(rows < self.index.shape[0], rows, -1), count)
+        keep = weights > 0   # (where the float32 weight of the cells and the float64 disagree)
+        return Cloud(points[keep], weights[keep]), owner[keep]
+
+    def _sort(self):
+        """Sort the pixels by cell (see :func:`_order_kernel`): the pixel numbers, and where the
+        pixels of each occupied cell (then those outside the grid) start."""
+        n_cells = int(np.prod(self.shape))
+        count, self._count = self._count, None
+        per_cell = count.sum(axis=0)
+        first = np.concatenate([[0], np.cumsum(per_cell)[:-1]])
+        at = first + np.cumsum(count, axis=0) - count   # chunk c of a cell after chunks < c
+        order = np.empty(int(per_cell.sum()), np.int32)
+        _order_kernel(self.cid, n_cells, at, order)
+        bounds = np.append(first, per_cell.sum())
+        rows = np.append(self.index, n_cells)
+        self._order = order, bounds[rows], bounds[rows + 1]
+
+    def corners(self):
+        """The corners of every occupied cell: ``(points, at)``, ``points`` (float32, ``(P, 3)``)
+        the distinct corners in colour space and ``at`` (``(cells, 8)``) the rows of each cell's."""
+        n_hue, n_r, n_h = (int(x) for x in self.shape)
+        r_scale, h_lo, h_scale = self.grid[3:]
+        cell = self.index
+        i, rest = np.divmod(cell, n_r * n_h)
+        j, k = np.divmod(rest, n_h)
+        di, dj, dk = (np.array(x) for x in np.unravel_index(np.arange(8), (2, 2, 2)))
+        at = (((i[:, None] + di) % n_hue) * (n_r + 1) + j[:, None] + dj) * (n_h + 1) + k[:, None] + dk
+        used = np.zeros(n_hue * (n_r + 1) * (n_h + 1), bool)
+        used[at] = True
+        where = np.flatnonzero(used)
+        row = np.cumsum(used) - 1
+        li, rest = np.divmod(where, (n_r + 1) * (n_h + 1))
+        lj, lk = np.divmod(rest, n_h + 1)
+        theta = li * (TWO_PI / n_hue)
+        r = (lj / r_scale) ** 2
+        sh = h_lo + (lk / h_scale if h_scale > 0 else 0.0)
+        points = self.frame.from_cylindrical(theta, r, np.copysign(sh * sh, sh))
+        return np.ascontiguousarray(points, dtype=np.float32), row[at]
+
+
 def _histogram_cloud(px, mask, frame, min_chroma, bins):
-    """Weighted mean colour and total weight of every occupied cell of a cylindrical grid."""
-    args = _kernel_args(px, mask, frame, min_chroma)
-    shape = _bin_shape(bins)
-    n_cells = int(np.prod(shape))
-    # the thread count only splits the work: no sum depends on it (see _sum_kernel)
-    nchunks = max(1, min(num_threads(), px.shape[0]))
-    # the grid spans a sample of the pixels; the few outside fall in the edge cells
-    stride = max(1, px.shape[0] // _RANGE_SAMPLES)
-    rng = _range_kernel(*args, nchunks, stride)
-    if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
-        rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
-    r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
-    if not h_hi >= h_lo:
-        return Cloud(np.zeros((0, 3)), np.zeros(0))
-    r_scale = shape[1] / math.sqrt(r_hi) if r_hi > 0 else 0.0
-    h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
-    h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
-    grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale], dtype=np.float64)
-    cid = np.empty(px.shape[0], dtype=np.int32)
-    wts = np.empty(px.shape[0], dtype=np.float32)
-    flat, mask32, has_mask, _, inv_rmin = args
-    _cell_kernel(flat.reshape(-1), mask32, has_mask, const_tuple(frame_consts(frame)),
-                 inv_rmin, const_tuple(grid), cid, wts)
-    sample = cid[::max(1, px.shape[0] // _BALANCE_SAMPLES)]
-    cum = np.cumsum(np.bincount(sample[sample >= 0], minlength=n_cells))
-    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, nchunks) / nchunks, side="right")
-    bounds = np.concatenate([[0], cuts, [n_cells]]).astype(np.int64)
-    acc = _sum_kernel(*args, wts, cid, bounds, n_cells)
-    occupied = np.flatnonzero(acc[:, 3] > 0)
-    cells = acc[occupied]
-    means = np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32)
-    return Cloud(means, cells[:, 3].copy())
+    """Weighted mean colour and total weight of every occupied cell of a cylindrical grid (the
+    pixels outside the grid's range counted in the edge cells they are clamped to)."""
+    binned = Binned(px, mask, frame, min_chroma, bins)
+    if not binned.has_outside:
+        return binned.cells
+    px2, mask32, has_mask, fp, inv_rmin = binned._args
+    out = np.flatnonzero(binned.cid <= -2)
+    w = np.empty(out.shape[0])
+    _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
+                    has_mask, fp, inv_rmin, w)
+    cells = -2 - binned.cid[out]
+    index = np.union1d(binned.index, cells)
+    sums = np.zeros((index.shape[0], 4))
+    sums[np.searchsorted(index, binned.index)] = binned.sums
+    at = np.searchsorted(index, cells)
+    for col in range(3):  # np.add.at: in pixel order
+        np.add.at(sums[:, col], at, w * px2[out, col])
+    np.add.at(sums[:, 3], at, w)
+    sums = sums[sums[:, 3] > 0]
+    return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
+                 sums[:, 3].copy())
 
 
 def color_histogram(colors, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), weights=None,
@@ -379,7 +503,7 @@ class PooledHistogram:
     """
 
     def __init__(self, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), min_chroma=0.02,
-                 bins=DEFAULT_BINS, binned=True, max_points=MAX_POOLED_POINTS):
+                 bins=POOLED_BINS, binned=True, max_points=MAX_POOLED_POINTS):
         self.black, self.white, self.min_chroma, self.bins = black, white, min_chroma, bins
         self.binned, self.max_points = binned, max_points
         self.points, self.weights, self.count = [], [], 0
