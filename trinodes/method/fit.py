@@ -16,17 +16,20 @@ Pipeline
    every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
    axis frame (:mod:`trinodes.method.histogram`; default 360 hue x 16 radius x 8 height cells),
    each at the weighted mean colour of its pixels with the sum of their weights, except near the
-   nearest-triangle boundaries: at every iteration (the vertices of that iterate), a cell whose
-   eight corners do not all have the same nearest triangle is *ambiguous* and is replaced by its
-   pixels (fetched from the image once, when first needed), as are the few pixels outside the
-   grid's sampled range. Where no boundary crosses a cell without separating two of its corners
-   (the cells are small next to the curvature of the boundaries), every cell taken whole has all
-   its pixels in one triangle, so each iteration's per-triangle sums, and hence the whole
-   iteration, are those of the every-pixel fit (to float64 rounding): on the noisy benchmark
-   frames the binned and every-pixel fits agree to 1e-4°, with the same number of iterations.
-   The histogram, the fetched pixels and the order of the cloud are bitwise the same whatever
-   the thread count (as is the whole fit: the assignment sums use a chunking fixed by the number
-   of points, see :func:`trinodes.method.distance.assign_accumulate`).
+   nearest-triangle boundaries once the vertices move little: at every iterate whose largest
+   move (the last one, or this one on the cells) is at most 1°, a cell whose eight corners do
+   not all have the same nearest triangle (at that iterate's vertices) is *ambiguous* and is
+   replaced by its pixels (fetched from the image when first needed), as are the few pixels
+   outside the grid's sampled range; a cell of more than 4096 pixels (a photograph's flat
+   areas) is always taken whole. Where no boundary crosses a cell without separating two of its
+   corners (the cells are small next to the curvature of the boundaries), a cell taken whole
+   has all its pixels in one triangle, so those iterates' per-triangle sums are the every-pixel
+   fit's (to float64 rounding), and the binned fit ends where the every-pixel one does: on the
+   noisy benchmark frames (4K, 6000 x 4000) within 0.003° of it, on the benchmark photograph
+   within 0.03° (its heavy cells). The histogram, the fetched pixels and the order of the cloud
+   are bitwise the same whatever the thread count (as is the whole fit: the assignment sums use
+   a chunking fixed by the number of points, see
+   :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
    ``theta_i <- theta(m_i)`` keeping ``r_i, h_i``, until the largest move is below
@@ -106,6 +109,8 @@ _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32
 _AUTO_K_MAX = 8
 _EXTENT_ROUNDS = 5
 _EXTENT_TOL = 1e-4  # relative to L
+_SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
+_SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
 
 
 # --------------------------------------------------------------------------------------------
@@ -331,11 +336,15 @@ def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
     """
     state.converged = False
     step, stall, best, best_theta = 1.0, 0, np.inf, state.theta
-    damped, seen = False, set()
+    damped, seen, move = False, set(), np.inf
     for done in range(max_iterations):
-        cloud = cloud if refine is None else refine.cloud_at(frame, state)
+        cloud = cloud if refine is None else refine.cloud_at(frame, state, move)
         moves = _moves(cloud, frame, state)
         move = float(np.max(np.abs(moves), initial=0.0))
+        if refine is not None and refine.coarse and move <= math.radians(_SPLIT_START_DEG):
+            cloud = refine.cloud_at(frame, state, 0.0)   # small moves: this iterate exactly
+            moves = _moves(cloud, frame, state)
+            move = float(np.max(np.abs(moves), initial=0.0))
         if move < best:
             best, best_theta, stall = move, state.theta, 0
         else:
@@ -359,7 +368,7 @@ def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
     if not state.converged:
         state.theta = best_theta
     state.theta = _wrap(state.theta)
-    cloud = cloud if refine is None else refine.cloud_at(frame, state)
+    cloud = cloud if refine is None else refine.cloud_at(frame, state, 0.0)
     state.labels, _, state.wsum, state.dsum = _assign(cloud, frame, state)
     return state
 
@@ -398,10 +407,11 @@ class _Refined:
     replaced by their pixels (see the module docstring, "Pipeline").
 
     A cell is *ambiguous* at some vertices when the nearest triangles of its eight corners are
-    not all one. :meth:`cloud_at` gives the cells not ambiguous there, then the pixels of those
-    that are (and the pixels outside the grid's range), in a fixed order: the order in which
-    they were first needed, then pixel order. Pixels are fetched from the image once, for the
-    ambiguous cells.
+    not all one. :meth:`cloud_at` gives the cells not ambiguous there (all of them while the
+    vertices move by more than ``_SPLIT_START_DEG``), then the pixels of those that are (unless
+    they hold more than ``_SPLIT_MAX_PIXELS``) and the pixels outside the grid's range, in a
+    fixed order: the order in which they were first needed, cell by cell, then pixel order.
+    Pixels are fetched from the image once, when first needed.
     """
 
     def __init__(self, binned):
@@ -409,7 +419,8 @@ class _Refined:
         n = binned.cells.points.shape[0]
         self.fetched = np.zeros(n, bool)
         self.parts = []   # fetched pixels and the cell (row of binned.cells) of each, -1: outside
-        self.cloud, self._split = binned.cells, None
+        self.cloud, self._split, self.coarse = binned.cells, None, True
+        self.splittable = binned.counts <= _SPLIT_MAX_PIXELS
         self._corners = None
 
     def _ambiguous(self, frame, state):
@@ -429,9 +440,14 @@ class _Refined:
         self.parts.append((pixels, owner[starts], starts, np.diff(starts, append=owner.shape[0])))
         self.fetched |= cells
 
-    def cloud_at(self, frame, state):
-        """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`)."""
-        split = self._ambiguous(frame, state)
+    def cloud_at(self, frame, state, move):
+        """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`), after
+        a largest move of ``move`` (the cells alone while it is over ``_SPLIT_START_DEG``)."""
+        self.coarse = move > math.radians(_SPLIT_START_DEG)
+        if self.coarse:
+            self.cloud, self._split = self.binned.cells, None
+            return self.cloud
+        split = self._ambiguous(frame, state) & self.splittable
         outside = not self.parts and self.binned.has_outside
         missing = split & ~self.fetched
         if missing.any() or outside:
@@ -532,11 +548,13 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     working_space : str, optional
         Resolved name of the colour space of ``colors``, recorded in the structure.
     binned : bool
-        Fit on the weighted cylindrical colour histogram (fast; the module docstring) instead of
-        on every pixel (the reference).
+        Fit on the weighted cylindrical colour histogram, its cells near the nearest-triangle
+        boundaries split into their pixels (fast, and it follows the reference: the module
+        docstring), instead of on every pixel (the reference).
     bins : int or (int, int, int)
-        Histogram detail: ``n`` gives ``n * 45 // 4`` hue cells and ``n // 2`` radius and height
-        cells (64: 720 x 32 x 32), or the three counts. Also used by the automatic init.
+        Histogram detail: the three cell counts (default :data:`DEFAULT_BINS`, 360 x 16 x 8), or
+        ``n``, giving ``n * 45 // 4`` hue cells and ``n // 2`` radius and height cells (64:
+        720 x 32 x 32). Also used by the automatic init.
 
     Returns
     -------

@@ -315,7 +315,8 @@ class Binned:
     pixel kept, so that chosen cells can be split back into their pixels (the refined fit).
 
     ``cells`` is the :class:`Cloud` of the occupied cells (mean colour, total weight), ``index``
-    their cell numbers, ``sums`` their float64 ``sum w c, sum w``; ``has_outside`` whether some
+    their cell numbers, ``sums`` their float64 ``sum w c, sum w``, ``counts`` their numbers of
+    pixels; ``has_outside`` whether some
     pixel lies outside the grid's radius or height range (its weight is in no cell;
     :meth:`pixels` gives such pixels).
     """
@@ -336,6 +337,7 @@ class Binned:
         self.has_outside, self._order, self._count = False, None, None
         if not h_hi >= h_lo:  # nothing weighs
             self.index, self.sums = np.zeros(0, np.int64), np.zeros((0, 4))
+            self.counts = np.zeros(0, np.int64)
             self.cells = Cloud(np.zeros((0, 3), np.float32), np.zeros(0))
             return
         sr = math.sqrt(r_hi) * (1.0 + _RANGE_PAD)
@@ -355,6 +357,7 @@ class Binned:
             sums += acc[c]
         self.has_outside = bool(sums[-1, 3] > 0)
         self.index = np.flatnonzero(sums[:-1, 3] > 0)
+        self.counts = self._count.sum(axis=0)[self.index]
         self.sums = cells = sums[self.index]
         self.cells = Cloud(np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32),
                            cells[:, 3].copy())
