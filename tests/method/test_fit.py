@@ -284,7 +284,8 @@ def test_bins_as_tuple():
     img, verts, white = render_spheres(HUES[3], size=40)
     s = fit_structure(img, k=3, bins=(360, 16, 16))
     assert s.meta["fit"]["bins"] == [360, 16, 16]
-    assert fit_structure(img, k=3).meta["fit"]["bins"] == list(fit_module.DEFAULT_BINS)
+    assert fit_structure(img, k=3).meta["fit"]["bins"] == [720, 32, 32]   # concentrated colours
+    assert fit_structure(noisy_frame(64, 48, 1), k=3).meta["fit"]["bins"] == [360, 16, 8]
     assert_one_vertex_per_hue(s, true_angles(verts, white))
 
 
@@ -382,8 +383,8 @@ def spec_fit(colors, init, tol_deg=0.01, max_iterations=100, min_chroma=0.02):
 def _auto_init_vertices(img, k):
     """The automatic initial vertices of ``fit_structure`` (default axis and bins)."""
     fr = Frame.from_axis()
-    cloud = fit_module.Binned(*fit_module._flatten(img, None), fr, 0.02,
-                              fit_module.DEFAULT_BINS).cells
+    binned = fit_module.Binned(*fit_module._flatten(img, None), fr, 0.02, fit_module.DEFAULT_BINS)
+    cloud = binned.cells if binned.spread else binned.whole()
     th, r, h = fit_module._auto_init(cloud, fr, k, fit_module._HueHistogram(cloud, fr))
     return fr.from_cylindrical(th, r, h)
 
@@ -487,6 +488,7 @@ def test_binned_cells_split_back_into_every_pixel():
     fr = Frame.from_axis()
     px, mask = fit_module._flatten(img, None)
     binned = fit_module.Binned(px, mask, fr, 0.02, fit_module.DEFAULT_BINS)
+    assert binned.spread and binned.shape.tolist() == [360, 16, 8]
     every = fit_module._pixel_cloud(px, mask, fr, 0.02)
     pixels, owner = binned.pixels(np.ones(binned.cells.points.shape[0], bool), True)
     assert pixels.points.shape == every.points.shape

@@ -14,21 +14,25 @@ Pipeline
    ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a mask
    ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the reference) fits
    every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
-   axis frame (:mod:`trinodes.method.histogram`; default 360 hue x 16 radius x 8 height cells),
-   each at the weighted mean colour of its pixels with the sum of their weights, except near the
-   nearest-triangle boundaries once the vertices move little: at every iterate whose largest
-   move (the last one, or this one on the cells) is at most 1°, a cell whose eight corners do
-   not all have the same nearest triangle (at that iterate's vertices) is *ambiguous* and is
-   replaced by its pixels (fetched from the image when first needed), as are the few pixels
-   outside the grid's sampled range; a cell of more than 4096 pixels (a photograph's flat
-   areas) is always taken whole. Where no boundary crosses a cell without separating two of its
-   corners (the cells are small next to the curvature of the boundaries), a cell taken whole
-   has all its pixels in one triangle, so those iterates' per-triangle sums are the every-pixel
-   fit's (to float64 rounding), and the binned fit ends where the every-pixel one does: on the
-   noisy benchmark frames (4K, 6000 x 4000) within 0.003° of it, on the benchmark photograph
-   within 0.03° (its heavy cells). The histogram, the fetched pixels and the order of the cloud
-   are bitwise the same whatever the thread count (as is the whole fit: the assignment sums use
-   a chunking fixed by the number of points, see
+   axis frame (:mod:`trinodes.method.histogram`), each at the weighted mean colour of its pixels
+   with the sum of their weights. By default the grid depends on the colours of a sample of the
+   pixels: *concentrated* colours (most photographs) get 720 hue x 32 radius x 32 height
+   cells, taken whole (a cell's pixels are near-identical colours: on the 6000 x 4000 benchmark
+   photograph the fit is within 0.01° of the every-pixel one; 0.5° documented). *Spread*
+   colours (noise, grain: at least 40 % of the sampled pixels in a fine cell of their own) get
+   360 x 16 x 8 cells (or the ``bins`` given), and they, like the cells of any image of at most
+   2**18 pixels, are taken whole except near the nearest-triangle boundaries once the vertices
+   move little: at every iterate whose largest move (the last one, or this one on the cells) is
+   at most 1°, a cell whose eight corners do not all have the same nearest triangle (at that
+   iterate's vertices) is *ambiguous* and is replaced by its pixels (fetched from the image
+   when first needed), as are the few pixels outside the grid's sampled range; a cell of more
+   than 4096 pixels is always taken whole. Where no boundary crosses a cell without separating
+   two of its corners (the cells are small next to the curvature of the boundaries), a cell
+   taken whole has all its pixels in one triangle, so those iterates' per-triangle sums are the
+   every-pixel fit's (to float64 rounding), and the binned fit ends where the every-pixel one
+   does: on the noisy benchmark frames (4K, 6000 x 4000) within 0.003° of it. The histogram,
+   the fetched pixels and the order of the cloud are bitwise the same whatever the thread count
+   (as is the whole fit: the assignment sums use a chunking fixed by the number of points, see
    :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
@@ -80,7 +84,6 @@ from trinodes.method.histogram import (
     DEFAULT_BINS,
     Binned,
     Cloud,
-    _bin_shape,
     _flatten,
     _pixel_cloud,
     color_histogram,
@@ -109,6 +112,7 @@ _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32
 _AUTO_K_MAX = 8
 _EXTENT_ROUNDS = 5
 _EXTENT_TOL = 1e-4  # relative to L
+_SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
 
@@ -501,7 +505,7 @@ def _check_params(k, min_chroma, tolerance_deg, max_iterations):
         raise StructureError("; ".join(bad))
 
 
-def _fit_meta(state, init_kind, binned, bins, n_points):
+def _fit_meta(state, init_kind, binned, shape, n_points):
     total = float(state.wsum.sum())
     share = state.wsum / total if total > 0 else np.zeros_like(state.wsum)
     mean_d = [float(d / w) if w > 0 else None for d, w in zip(state.dsum, state.wsum, strict=False)]
@@ -509,7 +513,7 @@ def _fit_meta(state, init_kind, binned, bins, n_points):
             "share": [float(s) for s in share], "mean_distance": mean_d,
             "empty": [int(i) for i in np.flatnonzero(state.wsum <= 0)],
             "merged": _merged_pairs(state.theta), "init": init_kind,
-            "binned": bool(binned), "bins": _bin_shape(bins).tolist() if binned else None,
+            "binned": bool(binned), "bins": shape.tolist() if binned else None,
             "points": int(n_points)}
 
 
@@ -551,10 +555,10 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
         Fit on the weighted cylindrical colour histogram, its cells near the nearest-triangle
         boundaries split into their pixels (fast, and it follows the reference: the module
         docstring), instead of on every pixel (the reference).
-    bins : int or (int, int, int)
-        Histogram detail: the three cell counts (default :data:`DEFAULT_BINS`, 360 x 16 x 8), or
-        ``n``, giving ``n * 45 // 4`` hue cells and ``n // 2`` radius and height cells (64:
-        720 x 32 x 32). Also used by the automatic init.
+    bins : None, int or (int, int, int)
+        Histogram detail: None (chosen from the colours, see the module docstring), the three
+        cell counts, or ``n``, giving ``n * 45 // 4`` hue cells and ``n // 2`` radius and height
+        cells (64: 720 x 32 x 32). Also used by the automatic init.
 
     Returns
     -------
@@ -580,19 +584,21 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     frame = _resolve_axis(black, white, init)
     px, mask = _flatten(colors, weights)
     histogram = Binned(px, mask, frame, min_chroma, bins)
-    hist_cloud = histogram.cells
+    # spread colours, or few pixels: cells split near the boundaries; else cells whole
+    split = histogram.spread or px.shape[0] <= _SPLIT_ALWAYS_PIXELS
+    hist_cloud = histogram.cells if split else histogram.whole()
     if not _has_chroma(hist_cloud, frame):
         raise StructureError("colors: image has no chromatic pixels to fit "
                              "(all black or grey, non-finite or masked out)")
     tolerance = math.radians(tolerance_deg)
-    refined = _Refined(histogram) if binned else None
-    if not binned:
-        cloud = _pixel_cloud(px, mask, frame, min_chroma)
-        del histogram.cid  # not needed: the fit runs on every pixel
+    refined = _Refined(histogram) if binned and split else None
+    if refined is None:
+        cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
+        del histogram.cid  # not needed any more
     fit_one = _fit_extent if fit_extent else _iterate
 
     def fit(state):
-        now = refined.cloud if binned else cloud
+        now = cloud if refined is None else refined.cloud
         return fit_one(now, frame, state, tolerance, max_iterations, refined)
 
     if init is None:
@@ -601,14 +607,14 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
         _reseed_merged(state, hist, fit)
     else:
         state = fit(_State(*_user_init(init, k, frame)))
-    if binned:
+    if refined is not None:
         cloud = refined.cloud
 
     meta, names = {}, None
     if isinstance(init, Structure):
         meta, names = dict(init.meta), init.names
         working_space = working_space if working_space is not None else init.working_space
-    meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, bins,
+    meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, histogram.shape,
                             cloud.points.shape[0])
     if init is None and k is None:
         meta["fit"]["auto_k"] = auto_k(hist)

@@ -11,9 +11,11 @@ Public API: :func:`color_histogram`, :class:`PooledHistogram`, :class:`Cloud`, :
 
 A pixel's weight is ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or
 mask value, or a mask ``<= 0``, weigh nothing. The histogram's cells are those of a cylindrical
-grid in the axis frame, hue x radius x height (:data:`DEFAULT_BINS`: 360 x 16 x 8, hue cells of
-1°; radius and height cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis
-and in the darks), over the ranges of a sample of at most 2**16 pixels widened by 1 %: each
+grid in the axis frame, hue x radius x height (by default, :data:`DEFAULT_BINS`, chosen from a
+sample of at most 2**16 pixels: 360 x 16 x 8 cells if at least 40 % of the sampled colours have
+a 720 x 32 x 32 cell of their own, else 720 x 32 x 32; radius and height cells even in
+``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the darks), over the ranges
+of a sample of at most 2**18 pixels: each
 occupied cell sits at the weighted mean colour of its pixels and weighs the sum of their
 weights. One numba pass builds it (after the range sample): per block of pixels, the cell of
 every pixel (float32, branch-free, SIMD), then the float64 sums of its cell, in pixel order,
@@ -51,16 +53,21 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
 )
 from trinodes.method.frame import Frame
 
-__all__ = ["color_histogram", "PooledHistogram", "Cloud", "Binned", "DEFAULT_BINS", "POOLED_BINS",
-           "MAX_POOLED_POINTS"]
+__all__ = ["color_histogram", "PooledHistogram", "Cloud", "Binned", "DEFAULT_BINS", "SPREAD_BINS",
+           "CONCENTRATED_BINS", "POOLED_BINS", "MAX_POOLED_POINTS"]
 
-_RANGE_SAMPLES = 1 << 16  # pixels sampled for the histogram's radius and height range
-_RANGE_PAD = 0.01  # the sampled range widened by this, in sqrt(r) and sign(h) sqrt(|h|)
+_RANGE_SAMPLES = 1 << 18  # pixels sampled for the histogram's radius and height range
+_SPREAD_SAMPLES = 1 << 16  # pixels sampled to tell spread colours from concentrated ones
 
-#: Default detail of the binned fit's histogram, ``(hue, radius, height)`` cells: hue cells of 1°.
-#: ``bins=n`` means ``n * 45 // 4`` hue cells and ``n // 2`` radius and height cells, so 64 gives
-#: ``(720, 32, 32)``.
-DEFAULT_BINS = (360, 16, 8)
+#: Default detail of the binned fit's histogram: None, chosen from a sample of the pixels: if most
+#: sampled pixels have a fine cell of their own (spread colours: noise, grain) the ``(hue, radius,
+#: height)`` cells of :data:`SPREAD_BINS`, else (concentrated colours: most photographs) those of
+#: :data:`CONCENTRATED_BINS`. ``bins=n`` means ``n * 45 // 4`` hue cells and ``n // 2`` radius and
+#: height cells, so 64 gives ``(720, 32, 32)``.
+DEFAULT_BINS = None
+SPREAD_BINS = (360, 16, 8)
+CONCENTRATED_BINS = (720, 32, 32)
+_SPREAD = 0.4   # spread: at least this share of the sampled pixels have a fine cell of their own
 
 #: Default detail of a :class:`PooledHistogram` (whose fit has no pixels to split cells into).
 POOLED_BINS = 64
@@ -144,7 +151,7 @@ def _cell_one(c0, c1, c2, m, fs, g):
     sh = np.sqrt(abs(h))
     sh = -sh if h < F0 else sh
     k = (sh - h_lo) * h_scale
-    inside = (j < n_r) & (k >= F0) & (k < n_h)
+    inside = (j <= n_r) & (k >= F0) & (k <= n_h)   # (the range's ends: in the edge cells)
     j = min(j, n_r - F1)
     k = min(max(k, F0), n_h - F1)
     i = i if ok else F0
@@ -310,6 +317,23 @@ def _bin_chunks(n_px, n_cells):
     return int(max(1, min(_BIN_CHUNKS, by_memory, n_px // _BIN_CHUNK_MIN)))
 
 
+def _spread(sample, frame):
+    """Whether at least ``_SPREAD`` of the (finite) ``sample`` colours have a cell of their own
+    in a ``CONCENTRATED_BINS`` grid over the sample's range (ranges as in :class:`Binned`)."""
+    s = sample.astype(np.float64)
+    s = s[np.all(np.isfinite(s), axis=1)]
+    if s.shape[0] == 0:
+        return False
+    theta, r, h = frame.to_cylindrical(s)
+    n = np.array(CONCENTRATED_BINS)
+    sr = np.sqrt(r)
+    sh = np.copysign(np.sqrt(np.abs(h)), h)
+    i = np.minimum((theta % TWO_PI) * (n[0] / TWO_PI), n[0] - 1).astype(np.int64)
+    j = np.minimum(sr * (n[1] / max(sr.max(), 1e-30)), n[1] - 1).astype(np.int64)
+    k = np.minimum((sh - sh.min()) * (n[2] / max(np.ptp(sh), 1e-30)), n[2] - 1).astype(np.int64)
+    return bool(np.unique((i * n[1] + j) * n[2] + k).shape[0] >= _SPREAD * s.shape[0])
+
+
 class Binned:
     """The cylindrical histogram of an image (see the module docstring), with the cell of every
     pixel kept, so that chosen cells can be split back into their pixels (the refined fit).
@@ -324,11 +348,15 @@ class Binned:
     def __init__(self, px, mask, frame, min_chroma, bins):
         args = _kernel_args(px, mask, frame, min_chroma)
         self._args, self.frame = args, frame
-        self.shape = shape = _bin_shape(bins)
-        n_cells = int(np.prod(shape))
+        _bin_shape(CONCENTRATED_BINS if bins is None else bins)   # bad bins: the error first
         # the grid spans a sample of the pixels (a little widened); the few outside are set apart
         nchunks = max(1, min(num_threads(), px.shape[0]))
         stride = max(1, px.shape[0] // _RANGE_SAMPLES)
+        self.spread = _spread(px[::max(1, px.shape[0] // _SPREAD_SAMPLES)], frame)
+        if bins is None:
+            bins = SPREAD_BINS if self.spread else CONCENTRATED_BINS
+        self.shape = shape = _bin_shape(bins)
+        n_cells = int(np.prod(shape))
         rng = _range_kernel(*args, nchunks, stride)
         if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
             rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
@@ -340,11 +368,8 @@ class Binned:
             self.counts = np.zeros(0, np.int64)
             self.cells = Cloud(np.zeros((0, 3), np.float32), np.zeros(0))
             return
-        sr = math.sqrt(r_hi) * (1.0 + _RANGE_PAD)
-        r_scale = shape[1] / sr if sr > 0 else 0.0
+        r_scale = shape[1] / math.sqrt(r_hi) if r_hi > 0 else 0.0
         h_lo, h_hi = (math.copysign(math.sqrt(abs(x)), x) for x in (h_lo, h_hi))
-        pad = _RANGE_PAD * max(h_hi - h_lo, abs(h_lo), abs(h_hi))
-        h_lo, h_hi = h_lo - pad, h_hi + pad
         h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
         self.grid = grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale])
         px2, mask32, has_mask, fp, inv_rmin = args
@@ -361,6 +386,28 @@ class Binned:
         self.sums = cells = sums[self.index]
         self.cells = Cloud(np.ascontiguousarray(cells[:, :3] / cells[:, 3:], dtype=np.float32),
                            cells[:, 3].copy())
+
+    def whole(self):
+        """:class:`Cloud` of the cells, those outside the grid's range counted in the edge cells
+        they are clamped to."""
+        if not self.has_outside:
+            return self.cells
+        px2, mask32, has_mask, fp, inv_rmin = self._args
+        out = np.flatnonzero(self.cid <= -2)
+        w = np.empty(out.shape[0])
+        _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
+                        has_mask, fp, inv_rmin, w)
+        cells = -2 - self.cid[out]
+        index = np.union1d(self.index, cells)
+        sums = np.zeros((index.shape[0], 4))
+        sums[np.searchsorted(index, self.index)] = self.sums
+        at = np.searchsorted(index, cells)
+        for col in range(3):  # np.add.at: in pixel order
+            np.add.at(sums[:, col], at, w * px2[out, col])
+        np.add.at(sums[:, 3], at, w)
+        sums = sums[sums[:, 3] > 0]
+        return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
+                     sums[:, 3].copy())
 
     def pixels(self, split, outside):
         """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
@@ -425,25 +472,7 @@ class Binned:
 def _histogram_cloud(px, mask, frame, min_chroma, bins):
     """Weighted mean colour and total weight of every occupied cell of a cylindrical grid (the
     pixels outside the grid's range counted in the edge cells they are clamped to)."""
-    binned = Binned(px, mask, frame, min_chroma, bins)
-    if not binned.has_outside:
-        return binned.cells
-    px2, mask32, has_mask, fp, inv_rmin = binned._args
-    out = np.flatnonzero(binned.cid <= -2)
-    w = np.empty(out.shape[0])
-    _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
-                    has_mask, fp, inv_rmin, w)
-    cells = -2 - binned.cid[out]
-    index = np.union1d(binned.index, cells)
-    sums = np.zeros((index.shape[0], 4))
-    sums[np.searchsorted(index, binned.index)] = binned.sums
-    at = np.searchsorted(index, cells)
-    for col in range(3):  # np.add.at: in pixel order
-        np.add.at(sums[:, col], at, w * px2[out, col])
-    np.add.at(sums[:, 3], at, w)
-    sums = sums[sums[:, 3] > 0]
-    return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
-                 sums[:, 3].copy())
+    return Binned(px, mask, frame, min_chroma, bins).whole()
 
 
 def color_histogram(colors, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), weights=None,
