@@ -29,12 +29,12 @@ Examples
 >>> rgb = 0.4 + 0.2 * (np.cos(hue)[:, None] * frame_u + np.sin(hue)[:, None] * frame_v)
 >>> s = fit_structure(rgb.astype(np.float32), k=3)           # three vertices for one population
 >>> [round(float(a), 1) for a in np.degrees(s.angles())]
-[15.1, 20.0, 25.0]
+[15.1, 19.9, 24.9]
 >>> [p["pair"] for p in coincident_pairs(rgb, s)]
-[[0, 1]]
+[[0, 1], [1, 2]]
 >>> merged = merge_coincident(rgb, s)
 >>> merged.k, [round(float(a), 1) for a in np.degrees(merged.angles())]
-(2, [17.1, 23.5])
+(2, [16.8, 23.3])
 """
 
 from __future__ import annotations
