@@ -14,15 +14,25 @@ Pipeline
    ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a mask
    ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the reference) fits
    every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
-   axis frame, hue x radius x height (default 720 x 32 x 32: hue cells of 0.5°; radius and height
-   cells even in ``sqrt(r)`` and ``sign(h) sqrt(|h|)``, so finer near the axis and in the darks,
-   over the ranges of a sample of at most 2**21 pixels, pixels outside falling in the edge
-   cells): each cell sits at the weighted mean colour of its pixels
-   and weighs the sum of their weights, so the per-triangle means are exact whenever a cell's pixels
-   share a nearest triangle, and cells stay narrow in hue near the axis, where hue is the most
-   sensitive (:mod:`trinodes.method.histogram` builds it in two passes over the pixels); the
-   histogram is bitwise the same whatever the thread count (as is the whole fit:
-   the assignment sums use a chunking fixed by the number of points, see
+   axis frame (:mod:`trinodes.method.histogram`), each at the weighted mean colour of its pixels
+   with the sum of their weights. By default the grid depends on the colours of a sample of the
+   pixels: *concentrated* colours (most photographs) get 720 hue x 32 radius x 32 height
+   cells, taken whole (a cell's pixels are near-identical colours: on the 6000 x 4000 benchmark
+   photograph the fit is within 0.01° of the every-pixel one; 0.5° documented). *Spread*
+   colours (noise, grain: at least 40 % of the sampled pixels in a fine cell of their own) get
+   360 x 16 x 8 cells (or the ``bins`` given), and they, like the cells of any image of at most
+   2**18 pixels, are taken whole except near the nearest-triangle boundaries once the vertices
+   move little: at every iterate whose largest move (the last one, or this one on the cells) is
+   at most 1°, a cell whose eight corners do not all have the same nearest triangle (at that
+   iterate's vertices) is *ambiguous* and is replaced by its pixels (fetched from the image
+   when first needed), as are the few pixels outside the grid's sampled range; a cell of more
+   than 4096 pixels is always taken whole. Where no boundary crosses a cell without separating
+   two of its corners (the cells are small next to the curvature of the boundaries), a cell
+   taken whole has all its pixels in one triangle, so those iterates' per-triangle sums are the
+   every-pixel fit's (to float64 rounding), and the binned fit ends where the every-pixel one
+   does: on the noisy benchmark frames (4K, 6000 x 4000) within 0.003° of it. The histogram,
+   the fetched pixels and the order of the cloud are bitwise the same whatever the thread count
+   (as is the whole fit: the assignment sums use a chunking fixed by the number of points, see
    :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,
@@ -72,9 +82,9 @@ from trinodes.method.distance import assign_accumulate
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method.histogram import (
     DEFAULT_BINS,
-    _bin_shape,
+    Binned,
+    Cloud,
     _flatten,
-    _histogram_cloud,
     _pixel_cloud,
     color_histogram,
 )
@@ -102,6 +112,9 @@ _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32
 _AUTO_K_MAX = 8
 _EXTENT_ROUNDS = 5
 _EXTENT_TOL = 1e-4  # relative to L
+_SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this small, spread or not
+_SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
+_SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
 
 
 # --------------------------------------------------------------------------------------------
@@ -306,7 +319,7 @@ def _labels_key(labels):
     return hashlib.blake2b(np.ascontiguousarray(labels).tobytes(), digest_size=16).digest()
 
 
-def _iterate(cloud, frame, state, tolerance, max_iterations):
+def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
     """Turn the vertices to their triangles' weighted means until they stop moving.
 
     The update is METHOD.md's ``theta_i <- theta(m_i)``, run as it is until it converges (the
@@ -320,13 +333,22 @@ def _iterate(cloud, frame, state, tolerance, max_iterations):
     updates running. Damping keeps the fixed points; converged still means the undamped move is
     below ``tolerance``. A fit that does not converge runs all ``max_iterations`` updates and
     ends at the vertices where the move was smallest.
+
+    ``refine`` (the binned fit, :class:`_Refined`) gives the cloud of each iterate: the cells,
+    those a boundary may cross split into their pixels (a function of the vertices, so a cycle
+    of the iteration still repeats its assignments).
     """
     state.converged = False
     step, stall, best, best_theta = 1.0, 0, np.inf, state.theta
-    damped, seen = False, set()
+    damped, seen, move = False, set(), np.inf
     for done in range(max_iterations):
+        cloud = cloud if refine is None else refine.cloud_at(frame, state, move)
         moves = _moves(cloud, frame, state)
         move = float(np.max(np.abs(moves), initial=0.0))
+        if refine is not None and refine.coarse and move <= math.radians(_SPLIT_START_DEG):
+            cloud = refine.cloud_at(frame, state, 0.0)   # small moves: this iterate exactly
+            moves = _moves(cloud, frame, state)
+            move = float(np.max(np.abs(moves), initial=0.0))
         if move < best:
             best, best_theta, stall = move, state.theta, 0
         else:
@@ -350,24 +372,26 @@ def _iterate(cloud, frame, state, tolerance, max_iterations):
     if not state.converged:
         state.theta = best_theta
     state.theta = _wrap(state.theta)
+    cloud = cloud if refine is None else refine.cloud_at(frame, state, 0.0)
     state.labels, _, state.wsum, state.dsum = _assign(cloud, frame, state)
     return state
 
 
-def _fit_extent(cloud, frame, state, tolerance, max_iterations):
+def _fit_extent(cloud, frame, state, tolerance, max_iterations, refine=None):
     """Angular fit, then alternate extents (EXTENT_RULE) and angular fits until they settle."""
-    _iterate(cloud, frame, state, tolerance, max_iterations)
+    _iterate(cloud, frame, state, tolerance, max_iterations, refine)
     for _ in range(_EXTENT_ROUNDS):
+        cloud = cloud if refine is None else refine.cloud
         r, h = _extents(cloud, frame, state.labels, len(state.theta), state.r, state.h)
         change = max(np.max(np.abs(r - state.r)), np.max(np.abs(h - state.h))) / frame.L
         state.r, state.h = r, h
-        _iterate(cloud, frame, state, tolerance, max_iterations)
+        _iterate(cloud, frame, state, tolerance, max_iterations, refine)
         if change < _EXTENT_TOL:
             break
     return state
 
 
-def _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit):
+def _reseed_merged(state, hist, fit):
     """Auto init only: re-seed the weaker of two merged vertices elsewhere and refit."""
     for _ in range(len(state.theta)):
         merged = _merged_pairs(state.theta)
@@ -378,8 +402,74 @@ def _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit):
         others = np.delete(state.theta, drop)
         state.theta = state.theta.copy()
         state.theta[drop] = hist.farthest_mass(others)
-        fit(cloud, frame, state, tolerance, max_iterations)
+        fit(state)
     return state
+
+
+class _Refined:
+    """The binned fit's cloud at given vertices: the histogram's cells, those a boundary may cross
+    replaced by their pixels (see the module docstring, "Pipeline").
+
+    A cell is *ambiguous* at some vertices when the nearest triangles of its eight corners are
+    not all one. :meth:`cloud_at` gives the cells not ambiguous there (all of them while the
+    vertices move by more than ``_SPLIT_START_DEG``), then the pixels of those that are (unless
+    they hold more than ``_SPLIT_MAX_PIXELS``) and the pixels outside the grid's range, in a
+    fixed order: the order in which they were first needed, cell by cell, then pixel order.
+    Pixels are fetched from the image once, when first needed.
+    """
+
+    def __init__(self, binned):
+        self.binned = binned
+        n = binned.cells.points.shape[0]
+        self.fetched = np.zeros(n, bool)
+        self.parts = []   # fetched pixels and the cell (row of binned.cells) of each, -1: outside
+        self.cloud, self._split, self.coarse = binned.cells, None, True
+        self.splittable = binned.counts <= _SPLIT_MAX_PIXELS
+        self._corners = None
+
+    def _ambiguous(self, frame, state):
+        """Cells (of :attr:`binned`) whose corners do not all share a nearest triangle."""
+        if self._corners is None:
+            self._corners = self.binned.corners()
+        points, at = self._corners
+        verts = frame.from_cylindrical(state.theta, state.r, state.h)
+        labels = assign_accumulate(points, np.zeros(points.shape[0]), frame.black, frame.white,
+                                   verts)[0][at]
+        return np.any(labels != labels[:, :1], axis=1)
+
+    def _fetch(self, cells, outside):
+        pixels, owner = self.binned.pixels(cells, outside)
+        # the pixels come cell by cell: keep where each cell's run starts
+        starts = np.flatnonzero(np.diff(owner, prepend=-2))
+        self.parts.append((pixels, owner[starts], starts, np.diff(starts, append=owner.shape[0])))
+        self.fetched |= cells
+
+    def cloud_at(self, frame, state, move):
+        """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`), after
+        a largest move of ``move`` (the cells alone while it is over ``_SPLIT_START_DEG``)."""
+        self.coarse = move > math.radians(_SPLIT_START_DEG)
+        if self.coarse:
+            self.cloud, self._split = self.binned.cells, None
+            return self.cloud
+        split = self._ambiguous(frame, state) & self.splittable
+        outside = not self.parts and self.binned.has_outside
+        missing = split & ~self.fetched
+        if missing.any() or outside:
+            self._fetch(missing, outside)
+        elif self._split is not None and np.array_equal(split, self._split):
+            return self.cloud
+        self._split = split
+        cells = self.binned.cells
+        whole = np.flatnonzero(~split)
+        points, weights = [cells.points[whole]], [cells.weights[whole]]
+        for pixels, rows, starts, counts in self.parts:
+            use = np.where(rows >= 0, split[rows], True)
+            lo, n = starts[use], counts[use]
+            take = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(n.sum())
+            points.append(pixels.points[take])
+            weights.append(pixels.weights[take])
+        self.cloud = Cloud(np.concatenate(points), np.concatenate(weights))
+        return self.cloud
 
 
 # --------------------------------------------------------------------------------------------
@@ -415,7 +505,7 @@ def _check_params(k, min_chroma, tolerance_deg, max_iterations):
         raise StructureError("; ".join(bad))
 
 
-def _fit_meta(state, init_kind, binned, bins, n_points):
+def _fit_meta(state, init_kind, binned, shape, n_points):
     total = float(state.wsum.sum())
     share = state.wsum / total if total > 0 else np.zeros_like(state.wsum)
     mean_d = [float(d / w) if w > 0 else None for d, w in zip(state.dsum, state.wsum, strict=False)]
@@ -423,7 +513,7 @@ def _fit_meta(state, init_kind, binned, bins, n_points):
             "share": [float(s) for s in share], "mean_distance": mean_d,
             "empty": [int(i) for i in np.flatnonzero(state.wsum <= 0)],
             "merged": _merged_pairs(state.theta), "init": init_kind,
-            "binned": bool(binned), "bins": _bin_shape(bins).tolist() if binned else None,
+            "binned": bool(binned), "bins": shape.tolist() if binned else None,
             "points": int(n_points)}
 
 
@@ -462,11 +552,13 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     working_space : str, optional
         Resolved name of the colour space of ``colors``, recorded in the structure.
     binned : bool
-        Fit on the weighted cylindrical colour histogram (fast; the module docstring) instead of
-        on every pixel (the reference).
-    bins : int or (int, int, int)
-        Histogram detail: ``n`` gives ``n * 45 // 4`` hue cells and ``n // 2`` radius and height
-        cells (64: 720 x 32 x 32), or the three counts. Also used by the automatic init.
+        Fit on the weighted cylindrical colour histogram, its cells near the nearest-triangle
+        boundaries split into their pixels (fast, and it follows the reference: the module
+        docstring), instead of on every pixel (the reference).
+    bins : None, int or (int, int, int)
+        Histogram detail: None (chosen from the colours, see the module docstring), the three
+        cell counts, or ``n``, giving ``n * 45 // 4`` hue cells and ``n // 2`` radius and height
+        cells (64: 720 x 32 x 32). Also used by the automatic init.
 
     Returns
     -------
@@ -491,27 +583,38 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     _check_params(k, min_chroma, tolerance_deg, max_iterations)
     frame = _resolve_axis(black, white, init)
     px, mask = _flatten(colors, weights)
-    hist_cloud = _histogram_cloud(px, mask, frame, min_chroma, bins)
+    histogram = Binned(px, mask, frame, min_chroma, bins)
+    # spread colours, or few pixels: cells split near the boundaries; else cells whole
+    split = histogram.spread or px.shape[0] <= _SPLIT_ALWAYS_PIXELS
+    hist_cloud = histogram.cells if split else histogram.whole()
     if not _has_chroma(hist_cloud, frame):
         raise StructureError("colors: image has no chromatic pixels to fit "
                              "(all black or grey, non-finite or masked out)")
-    cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
     tolerance = math.radians(tolerance_deg)
-    fit = _fit_extent if fit_extent else _iterate
+    refined = _Refined(histogram) if binned and split else None
+    if refined is None:
+        cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
+        del histogram.cid  # not needed any more
+    fit_one = _fit_extent if fit_extent else _iterate
+
+    def fit(state):
+        now = cloud if refined is None else refined.cloud
+        return fit_one(now, frame, state, tolerance, max_iterations, refined)
+
     if init is None:
         hist = _HueHistogram(hist_cloud, frame)
-        state = _State(*_auto_init(hist_cloud, frame, k, hist))
-        fit(cloud, frame, state, tolerance, max_iterations)
-        _reseed_merged(cloud, frame, state, hist, tolerance, max_iterations, fit)
+        state = fit(_State(*_auto_init(hist_cloud, frame, k, hist)))
+        _reseed_merged(state, hist, fit)
     else:
-        state = _State(*_user_init(init, k, frame))
-        fit(cloud, frame, state, tolerance, max_iterations)
+        state = fit(_State(*_user_init(init, k, frame)))
+    if refined is not None:
+        cloud = refined.cloud
 
     meta, names = {}, None
     if isinstance(init, Structure):
         meta, names = dict(init.meta), init.names
         working_space = working_space if working_space is not None else init.working_space
-    meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, bins,
+    meta["fit"] = _fit_meta(state, "auto" if init is None else "user", binned, histogram.shape,
                             cloud.points.shape[0])
     if init is None and k is None:
         meta["fit"]["auto_k"] = auto_k(hist)
