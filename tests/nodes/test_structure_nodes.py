@@ -351,3 +351,17 @@ def test_a_triangle_out_of_range_of_a_fit_is_a_one_line_render_error(tmp_path, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err and str(bad) in err
     assert "/nodes/edit/params/edits" in err and "index 5 out of range for k=2" in err
+
+
+def test_bins_auto_lets_the_fit_choose_its_grid_and_a_number_fixes_it():
+    g = base()
+    assert g.nodes["fit"].params.get("bins", "auto") == "auto"
+    key = g.render(targets=["fit"]).keys["fit"]
+    assert g.evaluate("fit").meta["fit"]["bins"] in ([720, 32, 32], [360, 16, 8])
+    g.nodes["fit"].params["bins"] = 32
+    assert g.evaluate("fit").meta["fit"]["bins"] == [360, 16, 16]
+    assert g.render(targets=["fit"]).keys["fit"] != key
+    g.nodes["fit"].params["bins"] = "fine"
+    with pytest.raises(ValidationError, match=r"/nodes/fit/params/bins: expected an integer or "
+                                              r"'auto'"):
+        g.check()

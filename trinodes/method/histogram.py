@@ -536,6 +536,8 @@ class PooledHistogram:
 
     def __init__(self, black=(0.0, 0.0, 0.0), white=(1.0, 1.0, 1.0), min_chroma=0.02,
                  bins=POOLED_BINS, binned=True, max_points=MAX_POOLED_POINTS):
+        # None: the pooled default (a pooled fit has no pixels to split cells into)
+        bins = POOLED_BINS if bins is None else bins
         self.black, self.white, self.min_chroma, self.bins = black, white, min_chroma, bins
         self.binned, self.max_points = binned, max_points
         self.points, self.weights, self.count = [], [], 0

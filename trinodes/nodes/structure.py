@@ -162,8 +162,11 @@ class FitStructure(Node):
         Float("tolerance_deg", 0.01, min=1e-6, max=10.0, doc="Stop when no vertex turns more."),
         Int("max_iterations", 100, min=1, max=10000, doc="Iteration limit."),
         Bool("fit_extent", False, doc="Also fit each vertex's radius and height."),
-        Bool("binned", True, doc="Fit on a weighted 3-D colour histogram (fast; within 0.5 deg)."),
-        Int("bins", 64, min=8, max=160, doc="Histogram resolution when binned (hue cells = 11.25 x bins)."),
+        Bool("binned", True, doc="Fit on a weighted 3-D colour histogram, cells near the "
+             "triangle boundaries split into their pixels (fast; follows the every-pixel fit)."),
+        Int("bins", "auto", min=8, max=160, allow=("auto",), doc="Histogram resolution when "
+            "binned (hue cells = 11.25 x bins); auto: chosen from the colours (a coarse grid "
+            "split near the triangle boundaries for spread colours), 64 for pooled fits."),
         Choice("mode", "single", choices=("single", "frames", "track"), doc="single: fit this "
                "frame; frames: fit once on reference_frames, hold for the shot; track: per-frame "
                "structures of the track pre-pass."),
@@ -211,7 +214,8 @@ class FitStructure(Node):
         k = None if p.init is not None or p.k == "auto" else p.k
         options = dict(black=p.black, white=p.white, tolerance_deg=p.tolerance_deg,
                        max_iterations=p.max_iterations, fit_extent=p.fit_extent,
-                       working_space=ctx.color.working_space, binned=p.binned, bins=p.bins)
+                       working_space=ctx.color.working_space, binned=p.binned,
+                       bins=None if p.bins == "auto" else p.bins)
         structure = fit_structure(colors, k=k, init=p.init, weights=weights,
                                   min_chroma=min_chroma, **options)
         pairs = coincident_pairs(colors, structure, weights, p.min_separation_deg, min_chroma)
@@ -275,7 +279,8 @@ class _HistogramAccumulator:
         from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
 
         self.node, self.mask, self.p, self.ctx = node, inputs.get("weights"), p, ctx
-        self.pool = PooledHistogram(p.black, p.white, p.min_chroma, p.bins, binned=p.binned)
+        self.pool = PooledHistogram(p.black, p.white, p.min_chroma,
+                                     None if p.bins == "auto" else p.bins, binned=p.binned)
 
     def add(self, strip, row):
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None

@@ -95,7 +95,9 @@ class _Pool:
         from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
 
         self.node, self.p, self.ctx = node, p, ctx
-        self.pool = PooledHistogram(p.black, p.white, p.min_chroma, p.bins, binned=p.binned)
+        self.pool = PooledHistogram(p.black, p.white, p.min_chroma,
+                                     None if p.bins == "auto" else p.bins,
+                                     binned=p.binned)
 
     def add(self, image, mask) -> None:
         weights = self.node._weights(image, mask, self.ctx)
