@@ -26,6 +26,11 @@ FUNCTION_LEVEL = {"trinodes.method.fit", "trinodes.method.recolor", "trinodes.me
                   "trinodes.method.gamut", "trinodes.method.layers", "trinodes.method.distance",
                   "trinodes.method._kernels", "trinodes.method.histogram",
                   "trinodes.sequence.dask"}
+#: the commands' modules, each imported by the command table (trinodes.cli) only when that
+#: command runs: a render does not pay for the editor's, the drawing code's or the bake's imports
+FUNCTION_LEVEL |= {f"trinodes.cli.{name}" for name in (
+    "render", "validate", "nodes", "fit", "lights", "plot", "compare", "bake", "edit", "demo",
+    "schema")}
 
 
 def layer(module: str) -> str:

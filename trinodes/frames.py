@@ -29,8 +29,6 @@ from __future__ import annotations
 import glob
 import re
 
-import fileseq
-
 from .errors import ImageIOError, Issue, ValidationError
 
 __all__ = ["has_frame_pattern", "expand_frame", "frame_path", "scan_frames", "parse_frames",
@@ -45,8 +43,17 @@ _ITEM = re.compile(r"^(-?\d+)(?:-(-?\d+)(?:x(\d+))?)?$")
 MAX_FRAMES = 1_000_000
 
 
+def _fileseq():
+    # function-level: fileseq's parser costs ~70 ms to import, and a render of still images
+    # (no frame token, no range) needs none of it
+    import fileseq
+
+    return fileseq
+
+
 def _width(match) -> int:
     """Digits a token pads to: one per ``#``/``@``, N for ``%0Nd``, none for ``%d``."""
+    fileseq = _fileseq()
     return fileseq.getPaddingNum(match.group(0), pad_style=fileseq.PAD_STYLE_HASH1)
 
 
@@ -144,7 +151,7 @@ def _item_frames(item: str, where: str):
         raise ValidationError([Issue(where, f"{item!r} has a step below 1")])
     if (end - start) // step + 1 > MAX_FRAMES:
         raise ValidationError([Issue(where, f"{item!r} holds more than {MAX_FRAMES} frames")])
-    return fileseq.FrameSet(item)
+    return _fileseq().FrameSet(item)
 
 
 def parse_frames(text, where: str = "--frames") -> list:
@@ -187,5 +194,5 @@ def format_frames(frames) -> str:
     >>> format_frames([1001, 1002, 1003, 1007]), format_frames([1, 3, 5, 7]), format_frames([])
     ('1001-1003,1007', '1-7x2', '')
     """
-    return fileseq.FrameSet.framesToFrameRange(sorted({int(f) for f in frames}), sort=False,
-                                               compress=False)
+    return _fileseq().FrameSet.framesToFrameRange(sorted({int(f) for f in frames}), sort=False,
+                                                 compress=False)

@@ -12,7 +12,8 @@ interrupted, 143 terminated, 1 internal error); ``--debug`` adds the traceback. 
 :data:`LOGGED` take ``--log-level`` (:func:`~.options.add_log_args`). ``python -m trinodes.cli``
 runs it too.
 
-Public API: :func:`main`, :func:`build_parser`, :data:`COMMANDS`, :data:`LOGGED`.
+Public API: :func:`main`, :func:`build_parser`, :func:`chosen_command`, :data:`COMMANDS`,
+:data:`LOGGED`.
 """
 
 from __future__ import annotations
@@ -28,13 +29,6 @@ import traceback
 from .. import __version__
 from ..errors import TrinodesError, ValidationError
 from ..progress import quiet_notices
-from .bake import add_bake_args, cmd_bake
-from .compare import add_compare_args, cmd_compare
-from .demo import add_demo_args, cmd_demo
-from .edit import add_edit_args, cmd_edit
-from .fit import add_fit_args, cmd_fit
-from .lights import add_lights_args, cmd_fit_lights
-from .nodes import add_nodes_args, cmd_nodes
 from .options import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -46,28 +40,84 @@ from .options import (
     add_log_args,
     log_streams,
 )
-from .plot import add_plot_args, cmd_plot
-from .render import add_render_args, cmd_render
-from .schema import add_schema_args, cmd_schema
-from .validate import add_validate_args, cmd_validate
 
-__all__ = ["main", "build_parser", "COMMANDS", "LOGGED"]
+__all__ = ["main", "build_parser", "chosen_command", "COMMANDS", "LOGGED"]
 
-#: name -> (help, function adding arguments, function running the command)
+
+
+# Each command's module is imported only when that command runs (or its --help is asked for):
+# the commands' imports (the editor, the drawing code, the bake, the sequence runners) are
+# start-up heavy, and a render should pay for its own only. Function-level, each commented.
+
+def _render():
+    from . import render  # function-level: the chosen command only (see above)
+    return render.add_render_args, render.cmd_render
+
+
+def _validate():
+    from . import validate  # function-level: the chosen command only
+    return validate.add_validate_args, validate.cmd_validate
+
+
+def _nodes():
+    from . import nodes  # function-level: the chosen command only
+    return nodes.add_nodes_args, nodes.cmd_nodes
+
+
+def _fit():
+    from . import fit  # function-level: the chosen command only
+    return fit.add_fit_args, fit.cmd_fit
+
+
+def _fit_lights():
+    from . import lights  # function-level: the chosen command only
+    return lights.add_lights_args, lights.cmd_fit_lights
+
+
+def _plot():
+    from . import plot  # function-level: the chosen command only (matplotlib)
+    return plot.add_plot_args, plot.cmd_plot
+
+
+def _compare():
+    from . import compare  # function-level: the chosen command only
+    return compare.add_compare_args, compare.cmd_compare
+
+
+def _bake():
+    from . import bake  # function-level: the chosen command only
+    return bake.add_bake_args, bake.cmd_bake
+
+
+def _edit():
+    from . import edit  # function-level: the chosen command only (the editor's server)
+    return edit.add_edit_args, edit.cmd_edit
+
+
+def _demo():
+    from . import demo  # function-level: the chosen command only
+    return demo.add_demo_args, demo.cmd_demo
+
+
+def _schema():
+    from . import schema  # function-level: the chosen command only
+    return schema.add_schema_args, schema.cmd_schema
+
+
+#: name -> (help, function returning the command's ``(add_arguments, run)`` functions, importing
+#: its module on first call)
 COMMANDS = {
-    "render": ("render a graph file", add_render_args, cmd_render),
-    "validate": ("check a graph file without rendering", add_validate_args, cmd_validate),
-    "nodes": ("list the available nodes", add_nodes_args, cmd_nodes),
-    "fit": ("fit a triangular structure to an image and write it", add_fit_args, cmd_fit),
-    "fit-lights": ("estimate an image's lights and their weights, write them",
-                   add_lights_args, cmd_fit_lights),
-    "plot": ("draw an image's colours as a point cloud (PNG)", add_plot_args, cmd_plot),
-    "compare": ("labelled before/after contact sheet (PNG)", add_compare_args, cmd_compare),
-    "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", add_bake_args,
-             cmd_bake),
-    "edit": ("edit a graph's triangles in the browser (local editor)", add_edit_args, cmd_edit),
-    "demo": ("render the bundled example on the bundled photograph", add_demo_args, cmd_demo),
-    "schema": ("write the JSON Schema of graph files", add_schema_args, cmd_schema),
+    "render": ("render a graph file", _render),
+    "validate": ("check a graph file without rendering", _validate),
+    "nodes": ("list the available nodes", _nodes),
+    "fit": ("fit a triangular structure to an image and write it", _fit),
+    "fit-lights": ("estimate an image's lights and their weights, write them", _fit_lights),
+    "plot": ("draw an image's colours as a point cloud (PNG)", _plot),
+    "compare": ("labelled before/after contact sheet (PNG)", _compare),
+    "bake": ("export a section of a graph as a 3-D LUT (.cube, .clf, .spi3d)", _bake),
+    "edit": ("edit a graph's triangles in the browser (local editor)", _edit),
+    "demo": ("render the bundled example on the bundled photograph", _demo),
+    "schema": ("write the JSON Schema of graph files", _schema),
 }
 
 #: Commands with ``--log-level`` (``--quiet``, ``--verbose``) -> whether the command prints
@@ -85,27 +135,40 @@ def _epilog() -> str:
             "Run 'trinodes COMMAND --help' for the arguments of a command.")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every command, in plain text."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of every command, in plain text; with ``command``, only that
+    command's arguments are declared (the others keep their name and help), so that only its
+    module is imported."""
     parser = argparse.ArgumentParser(prog="trinodes", description=DESCRIPTION, epilog=_epilog(),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"trinodes {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 title="commands")
-    for name, (help_text, add_args, _) in COMMANDS.items():
+    for name, (help_text, load) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        add_args(p)
+        if command is not None and name != command:
+            continue
+        load()[0](p)
         if name in LOGGED:
             add_log_args(p)
         add_common_args(p)
     return parser
 
 
+def chosen_command(argv) -> str | None:
+    """The command named in ``argv`` (the first word that is not an option), or None."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in COMMANDS else None
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = chosen_command(argv)
+    # no command named (``trinodes --help``, a typo): the table's names and help suffice
+    parser = build_parser(command or "")
     args = parser.parse_args(argv)
-    run = COMMANDS[args.command][2]
+    run = COMMANDS[args.command][1]()[1]
     # a render farm cancels with SIGTERM: unwind as for Ctrl-C (temporary files removed)
     previous = signal.signal(signal.SIGTERM, _interrupt) \
         if threading.current_thread() is threading.main_thread() else None
