@@ -24,6 +24,7 @@ import inspect
 import math
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -282,45 +283,70 @@ def n_chunks(n_pixels: int) -> tuple[int, int]:
     return nb, (nb + CHUNK - 1) // CHUNK
 
 
-# The driver is generated per block function, with that function's arguments spelled out:
-# parallel kernels take no nested tuples (so no ``*args`` tuple of constant tuples), and a driver
-# handed the block function as an argument would not be cached. The text depends only on the
-# block function's name and arity, so numba's on-disk cache (keyed on the code and on this file)
-# serves it from the second process on.
+# The driver is generated per block function, with that function's arguments spelled out (a
+# driver handed the block function as an argument would not be cached). The text depends only on
+# the block function's name and arity, so numba's on-disk cache (keyed on the code and on this
+# file) serves it from the second process on. It is serial and releases the GIL: the blocks are
+# split between threads in Python (:meth:`BlockKernel.__call__`). A ``parallel=True`` driver
+# (numba's parfors) ran no faster and took 2-4 s more to compile, per kernel, on the first run.
 _DRIVER = '''
-def {name}(px, out, {args}, n_blocks, n_chunk, out_width, n_scratch):
+def {name}(px, out, {args}, out_width, n_scratch):
     n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        scratch = np.empty(n_scratch, dtype=SCRATCH)
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            block(px[3 * lo:3 * hi], out[out_width * lo:out_width * hi], scratch, {args})
+    scratch = np.empty(n_scratch, dtype=SCRATCH)
+    for lo in range(0, n_px, BLOCK):
+        hi = min(n_px, lo + BLOCK)
+        block(px[3 * lo:3 * hi], out[out_width * lo:out_width * hi], scratch, {args})
 '''
+
+#: Below this many pixels a kernel runs on one thread (a split costs more than it saves).
+MIN_PIXELS_PER_THREAD = CHUNK * BLOCK
+
+_POOL: list = []          # [ThreadPoolExecutor, its size], made when a kernel first splits
+
+
+def _kernel_pool(n: int):
+    """The kernels' thread pool, ``n`` threads (remade when the budget changes)."""
+    with _LOCK:
+        if not _POOL or _POOL[1] != n:
+            if _POOL:
+                _POOL[0].shutdown(wait=False)
+            _POOL[:] = [ThreadPoolExecutor(n, thread_name_prefix="trinodes-kernel"), n]
+        return _POOL[0]
 
 
 class BlockKernel:
-    """A per-block function run over every block of an image, chunks of blocks in parallel."""
+    """A per-block function run over every block of an image, runs of blocks on each thread."""
 
     def __init__(self, block, out_width: int, scratch: int, scratch_dtype):
         py = block.py_func
         n_args = len(inspect.signature(py).parameters) - 3
         name = f"_blocks_{py.__module__.rsplit('.', 1)[-1]}_{py.__name__.lstrip('_')}"
-        namespace = {"np": np, "prange": prange, "BLOCK": BLOCK, "CHUNK": CHUNK, "block": block,
-                     "SCRATCH": scratch_dtype}
+        namespace = {"np": np, "BLOCK": BLOCK, "block": block, "SCRATCH": scratch_dtype}
         args = ", ".join(f"arg{i}" for i in range(n_args))   # no clash with the driver's names
         exec(compile(_DRIVER.format(name=name, args=args), __file__, "exec"), namespace)
         fn = namespace[name]
         fn.__module__ = __name__
-        self.driver = njit(parallel=True, **JIT)(fn)   # compiled on first call
+        self.driver = njit(nogil=True, **JIT)(fn)   # compiled on first call
         self.out_width, self.scratch = out_width, scratch
 
     def __call__(self, px, out, *args):
         """Run over ``px`` (flat float32, 3 numbers a pixel) into ``out`` (flat, ``out_width``
         numbers a pixel); ``args`` follow the block function's own ``(px, out, scratch)``."""
         n_px = px.shape[0] // 3
-        if n_px:
-            self.driver(px, out, *args, *n_chunks(n_px), self.out_width, self.scratch)
+        threads = min(get_threads(), n_px // MIN_PIXELS_PER_THREAD)
+        if threads <= 1:
+            if n_px:
+                self.driver(px, out, *args, self.out_width, self.scratch)
+            return
+        w = self.out_width
+        # whole blocks per thread, so that the blocks are those of a one-thread run
+        bounds = [min(n_px, -(-n_px * i // threads // BLOCK) * BLOCK) for i in range(threads)]
+        bounds.append(n_px)
+        futures = [_kernel_pool(threads).submit(self.driver, px[3 * lo:3 * hi],
+                                                out[w * lo:w * hi], *args, w, self.scratch)
+                   for lo, hi in zip(bounds[:-1], bounds[1:], strict=True) if hi > lo]
+        for future in futures:
+            future.result()
 
 
 def block_kernel(out_width: int = 3, scratch: int = 0, scratch_dtype=np.float32):
