@@ -204,25 +204,26 @@ def _closest2d(ph, px, L, ht, rt, inv_bt, inv_wt, lo, hi, zero, one):
 
 
 @njit(inline="always", **JIT)
-def _tri32(X, Y, h, rr, fs, L, tc, j):
-    """Closest point ``P - b`` (RGB) on triangle ``j`` and ``|c - P|^2``, float32.
+def _tri32(X, Y, h, rr, fs, L, t):
+    """Closest point ``P - b`` (RGB) on a triangle and ``|c - P|^2``, float32.
 
     ``(X, Y, h)`` are the frame coordinates ``(c - b).u``, ``(c - b).v``, ``(c - b).a``,
-    ``rr = X^2 + Y^2``; ``fs`` the frame constants, ``tc`` the triangle table (see
-    :func:`_triangle_consts`). When the closest point is on the axis edge the squared distance is
-    the canonical ``(h - qh)^2 + rr``, the same float for every triangle whose closest point it
-    is (exact ties stay exact).
+    ``rr = X^2 + Y^2``; ``fs`` the frame constants, ``t`` the triangle's row of the table (see
+    :func:`_triangle_consts`; a tuple, indexed by constants only: an index computed at run time
+    would make numba select among every number of the tuple, which took seconds to compile).
+    When the closest point is on the axis edge the squared distance is the canonical
+    ``(h - qh)^2 + rr``, the same float for every triangle whose closest point it is (exact ties
+    stay exact).
     """
-    o = _TC * j
-    cos_t, sin_t = F32(tc[o]), F32(tc[o + 1])
+    cos_t, sin_t = F32(t[0]), F32(t[1])
     xp = cos_t * X + sin_t * Y                      # in-plane, along the vertex direction
     yp = cos_t * Y - sin_t * X                      # along the plane's normal
-    qh, qx, ax = _closest2d(h, xp, L, F32(tc[o + 2]), F32(tc[o + 3]), F32(tc[o + 5]),
-                            F32(tc[o + 6]), F32(tc[o + 4]), F32(tc[o + 10]), F0, F1)
+    qh, qx, ax = _closest2d(h, xp, L, F32(t[2]), F32(t[3]), F32(t[5]), F32(t[6]), F32(t[4]),
+                            F32(t[10]), F0, F1)
     e2 = (xp - qx) * (xp - qx) + yp * yp
     d2 = (h - qh) * (h - qh) + (rr if ax else e2)
-    return (qh * F32(fs[9]) + qx * F32(tc[o + 7]), qh * F32(fs[10]) + qx * F32(tc[o + 8]),
-            qh * F32(fs[11]) + qx * F32(tc[o + 9]), d2)
+    return (qh * F32(fs[9]) + qx * F32(t[7]), qh * F32(fs[10]) + qx * F32(t[8]),
+            qh * F32(fs[11]) + qx * F32(t[9]), d2)
 
 
 @njit(inline="always", **JIT)
@@ -250,13 +251,14 @@ def _coords64(c0, c1, c2, fs):
 
 
 @njit(inline="always", **JIT)
-def _nearer(state, X, Y, h, fs, L, tc, g, j, rr):
-    """Fold triangle ``j`` into ``state = (best d^2, P - b, 1 - f)`` (if strictly nearer)."""
+def _nearer(state, X, Y, h, fs, L, t, g, rr):
+    """Fold the triangle of row ``t``, factor ``g``, into ``state = (best d^2, P - b, 1 - f)``
+    (if strictly nearer)."""
     best, Px, Py, Pz, G = state
-    qx, qy, qz, d2 = _tri32(X, Y, h, rr, fs, L, tc, j)
+    qx, qy, qz, d2 = _tri32(X, Y, h, rr, fs, L, t)
     take = d2 < best                                # exact ties go to the lowest index
     return ((d2 if take else best), (qx if take else Px), (qy if take else Py),
-            (qz if take else Pz), (F32(g[j]) if take else G))
+            (qz if take else Pz), (F32(g) if take else G))
 
 
 @njit(inline="always", **JIT)
@@ -291,12 +293,13 @@ def _nearest4_kernel(px, out, scratch, fs, L, tc, g):
     The four triangles are written out as calls (inlined by numba, so there is no loop for LLVM
     to fail to unroll) and the pixel loop vectorises.
     """
+    t0, t1, t2, t3 = tc[0:11], tc[11:22], tc[22:33], tc[33:44]     # rows of _TC numbers
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, rr)
+        st = _nearer(st, X, Y, h, fs, L, t0, g[0], rr)
+        st = _nearer(st, X, Y, h, fs, L, t1, g[1], rr)
+        st = _nearer(st, X, Y, h, fs, L, t2, g[2], rr)
+        st = _nearer(st, X, Y, h, fs, L, t3, g[3], rr)
         _nearest_store(px, out, n, st, dx, dy, dz)
 
 
@@ -308,13 +311,14 @@ def _nearest_group(px, src, dst, fs, L, tc, g):
     pixel. The four triangles are written out as calls (inlined by numba, so there is no loop for
     LLVM to fail to unroll) and the pixel loop vectorises.
     """
+    t0, t1, t2, t3 = tc[0:11], tc[11:22], tc[22:33], tc[33:44]     # rows of _TC numbers
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, _ = _nearest_start(px, n, fs)
         st = (src[5 * n], src[5 * n + 1], src[5 * n + 2], src[5 * n + 3], src[5 * n + 4])
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 0, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 1, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 2, rr)
-        st = _nearer(st, X, Y, h, fs, L, tc, g, 3, rr)
+        st = _nearer(st, X, Y, h, fs, L, t0, g[0], rr)
+        st = _nearer(st, X, Y, h, fs, L, t1, g[1], rr)
+        st = _nearer(st, X, Y, h, fs, L, t2, g[2], rr)
+        st = _nearer(st, X, Y, h, fs, L, t3, g[3], rr)
         dst[5 * n], dst[5 * n + 1], dst[5 * n + 2], dst[5 * n + 3], dst[5 * n + 4] = st
 
 
@@ -351,7 +355,7 @@ def _nearest_kernel_any(px, out, scratch, fs, L, tc, g):
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
         for j in range(len(g)):
-            st = _nearer(st, X, Y, h, fs, L, tc, g, j, rr)
+            st = _nearer(st, X, Y, h, fs, L, tc[_TC * j:_TC * (j + 1)], g[j], rr)
         _nearest_store(px, out, n, st, dx, dy, dz)
 
 
@@ -406,7 +410,7 @@ def _index_kernel(px, idx, scratch, fs, L, tc, g):
     for n in range(px.shape[0] // 3):
         X, Y, h, dx, dy, dz, rr, st = _nearest_start(px, n, fs)
         for j in range(len(g)):
-            st = _nearer(st, X, Y, h, fs, L, tc, g, j, rr)
+            st = _nearer(st, X, Y, h, fs, L, tc[_TC * j:_TC * (j + 1)], g[j], rr)
         idx[n] = np.int32(st[4])
 
 
