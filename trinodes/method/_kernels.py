@@ -31,7 +31,7 @@ import numpy as np
 from trinodes.progress import compiling_notice
 from trinodes.threads import get_threads
 
-__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels",
+__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "warm_up", "num_threads", "as_pixels",
            "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
            "frame_coords", "point_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
@@ -54,6 +54,7 @@ prange = _prange
 _LAZY: list = []          # every LazyKernel made before numba was loaded, in order
 _LOCK = threading.RLock()
 _NUMBA = None             # the numba module once loaded
+_THREAD = threading.local()   # .ready: numba loaded and its thread count set, in this thread
 
 
 class LazyKernel:
@@ -74,7 +75,9 @@ class LazyKernel:
         self.__module__ = py_func.__module__
 
     def __call__(self, *args, **kwargs):
-        return (self.dispatcher or load_numba_kernels()[self]).__call__(*args, **kwargs)
+        if self.dispatcher is None or not getattr(_THREAD, "ready", False):
+            _enter_thread()
+        return self.dispatcher(*args, **kwargs)
 
     def __getattr__(self, name):
         if name == "dispatcher":
@@ -97,11 +100,7 @@ def load_numba_kernels() -> dict:
     global _NUMBA
     with _LOCK:
         if _NUMBA is None:
-            # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
-            # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
-            # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
-            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-            import numba  # start-up heavy (about a second): only once a kernel runs
+            numba = _import_numba()
             from numba.core import event
 
             listener = type("CompileListener", (_CompileNotice, event.Listener), {})()
@@ -119,9 +118,80 @@ def load_numba_kernels() -> dict:
             # callee in the globals must be a dispatcher by then
             for lazy, dispatcher in made.items():
                 lazy.dispatcher = dispatcher
-            numba.set_num_threads(min(get_threads(), numba.config.NUMBA_NUM_THREADS))
             _NUMBA = numba
         return {lazy: lazy.dispatcher for lazy in _LAZY}
+
+
+def _enter_thread() -> None:
+    """Load numba if need be and set its thread count from the budget in the calling thread
+    (numba's ``set_num_threads`` holds for the thread that calls it only)."""
+    load_numba_kernels()
+    _NUMBA.set_num_threads(min(get_threads(), _NUMBA.config.NUMBA_NUM_THREADS))
+    _THREAD.ready = True
+
+
+def _import_numba():
+    # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
+    # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
+    # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import numba  # start-up heavy (about a second): only once a kernel runs, or warm_up
+
+    return numba
+
+
+def warm_up(*modules) -> None:
+    """Do what the first kernel calls of a process wait for, ahead of them: import numba, load
+    its CPU target (numba's typing and lowering registries, which import ``scipy.linalg``) and
+    start its thread pool (about 0.7 s of one core on a 2-core machine); then load from numba's
+    cache what it holds of the kernels of the method ``modules`` (some 30 ms a kernel).
+
+    Meant for a background thread started as soon as a render is known to run kernels, so that it
+    overlaps the reading of the image (OpenImageIO decodes without the GIL). What is not in the
+    cache is compiled by the first call, as without a warm-up.
+
+    Examples
+    --------
+    >>> import sys
+    >>> from trinodes.method import gamut
+    >>> warm_up(gamut); "numba" in sys.modules
+    True
+    """
+    _import_numba()
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+    from numba.np.ufunc.parallel import _launch_threads
+
+    # the contexts first: making one takes the compiler lock inside the property's own lock (in
+    # that order, as a dispatcher made meanwhile in another thread does)
+    typing, target = cpu_target.typing_context, cpu_target.target_context
+    with global_compiler_lock:           # a kernel compiling meanwhile waits, as for another
+        typing.refresh()
+        target.refresh()
+    _launch_threads()                    # the threading layer (the fit's prange kernels)
+    if modules:
+        made = load_numba_kernels()
+        for module in modules:
+            for value in list(vars(module).values()):
+                # what Python calls: kernels and block drivers (a cached driver holds its block)
+                lazy = value.driver if isinstance(value, BlockKernel) else value
+                if isinstance(lazy, LazyKernel) and lazy.py_func.__module__ in (
+                        module.__name__, __name__):
+                    _load_cached(made[lazy])
+
+
+def _load_cached(dispatcher) -> None:
+    """Load every compilation of ``dispatcher`` that numba's cache index lists for this code and
+    this machine (numba's internals: the index is the cache's own)."""
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_load_index", None)
+    if index is None:
+        return
+    codegen = dispatcher.targetctx.codegen()
+    for key in index():
+        sig = key[0]
+        if cache._index_key(sig, codegen) == key:
+            dispatcher.compile(sig)
 
 
 def njit(fn=None, **options):

@@ -1,0 +1,61 @@
+"""The kernels' block driver: blocks split between threads give the one-thread result bit for
+bit, whatever the split; numba's thread count follows the budget in every calling thread."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from trinodes.method import _kernels
+from trinodes.method._kernels import BLOCK, MIN_PIXELS_PER_THREAD, block_kernel, njit
+from trinodes.threads import get_threads, set_threads
+
+
+@block_kernel(out_width=2)
+@njit
+def _block_sums(px, out, scratch, scale):
+    # (block-relative work: a wrong split would give other blocks, other sums)
+    total = 0.0
+    for n in range(px.shape[0] // 3):
+        total += px[3 * n]
+        out[2 * n] = scale * (px[3 * n] + px[3 * n + 1] + px[3 * n + 2])
+        out[2 * n + 1] = total
+
+
+@pytest.mark.parametrize("n_px", [1, BLOCK + 7, 2 * MIN_PIXELS_PER_THREAD + 3 * BLOCK + 5])
+def test_threads_split_whole_blocks(n_px):
+    px = np.random.default_rng(n_px).random(3 * n_px, dtype=np.float32)
+    budget = get_threads()
+    results = []
+    try:
+        for threads in (1, 2, 3):
+            set_threads(threads)
+            out = np.full(2 * n_px, np.nan, np.float32)
+            _block_sums(px, out, np.float32(2.0))
+            results.append(out)
+    finally:
+        set_threads(budget)
+    assert not np.isnan(results[0]).any()
+    for out in results[1:]:
+        assert np.array_equal(out, results[0])
+
+
+def test_numba_thread_count_is_set_in_each_calling_thread():
+    px = np.ones(3 * BLOCK, np.float32)
+    out = np.zeros(2 * BLOCK, np.float32)
+    _block_sums(px, out, np.float32(1.0))        # numba loaded in this thread
+    seen = []
+
+    def other():
+        _block_sums(px, out, np.float32(1.0))
+        seen.append(_kernels._NUMBA.get_num_threads())
+
+    budget = get_threads()
+    try:
+        set_threads(1)
+        thread = threading.Thread(target=other)
+        thread.start()
+        thread.join()
+    finally:
+        set_threads(budget)
+    assert seen == [1]
