@@ -8,11 +8,15 @@ not at all when a node with the same content key was computed before (see :mod:`
 computes is read from one :class:`~trinodes.engine.plan.Plan`; an intermediate value is let go as
 soon as its last consumer has run (unless it is a target, or the memory cache keeps it).
 
-Public API: :class:`Executor`, :class:`RenderResult`.
+A node class's ``warm_up`` (:attr:`~trinodes.engine.node.Node.warm_up`) runs in a background
+thread from the start of the first render that plans it (:func:`start_warm_ups`).
+
+Public API: :class:`Executor`, :class:`RenderResult`, :func:`start_warm_ups`.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -34,7 +38,7 @@ DEFAULT_STREAM_PIXELS = 16 * 1024 * 1024
 #: strip passes through stay a few MiB whatever the width.
 DEFAULT_STRIP_PIXELS = 512 * 1024
 
-__all__ = ["Executor", "RenderResult"]
+__all__ = ["Executor", "RenderResult", "start_warm_ups"]
 
 
 @dataclass
@@ -154,6 +158,7 @@ class Executor:
     def run(self, targets=None) -> RenderResult:
         plan = self.plan
         order = plan.order(targets)
+        start_warm_ups(plan.run(name).cls for name in order)
         keys = self.keys(order)
         skipped = []
         if self.disk is not None and targets is None:
@@ -273,3 +278,42 @@ class Executor:
 def _port_of(ref) -> str:
     """The output port a reference names (``""`` for a node's first output)."""
     return parse_ref(ref)[1] or ""
+
+
+_WARM_UPS: set = set()        # the warm-up functions started in this process
+_WARM_LOCK = threading.Lock()
+
+
+def start_warm_ups(classes) -> threading.Thread | None:
+    """Run the ``warm_up`` of each node class in ``classes`` not warmed up yet in this process,
+    one after another in a background thread; returns the thread (None if nothing to run).
+
+    The thread is not a daemon: a process that needed none of it waits for it at exit rather
+    than stopping it halfway through loading a library.
+
+    Examples
+    --------
+    >>> class Slow:
+    ...     warm_up = staticmethod(lambda: print("warming up"))
+    >>> start_warm_ups([Slow, Slow]).join()
+    warming up
+    >>> start_warm_ups([Slow]) is None
+    True
+    """
+    with _WARM_LOCK:
+        todo = [fn for fn in dict.fromkeys(getattr(cls, "warm_up", None) for cls in classes)
+                if fn is not None and fn not in _WARM_UPS]
+        _WARM_UPS.update(todo)
+    if not todo:
+        return None
+    thread = threading.Thread(target=_run_warm_ups, args=(todo,), name="trinodes-warm-up")
+    thread.start()
+    return thread
+
+
+def _run_warm_ups(functions) -> None:
+    for fn in functions:
+        try:
+            fn()
+        except Exception:  # a head start only: the node's own computation reports any problem
+            pass

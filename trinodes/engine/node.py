@@ -111,6 +111,11 @@ class Node:
     maskable: bool = False
     disk_cache: bool = False  # store outputs in a --cache folder (small, expensive results)
     category: str = "other"
+    #: A function of no arguments that a render runs in a background thread as soon as its plan
+    #: holds this node (once per process; see :func:`~trinodes.engine.execute.start_warm_ups`),
+    #: to get ready what the node's first computation would wait for (numba, for the kernel
+    #: nodes) while earlier nodes run. It only saves time: what it raises is ignored.
+    warm_up = None
 
     # -- declaration ---------------------------------------------------------------------------
     @classmethod

@@ -49,6 +49,7 @@ from ..engine import (
 )
 from ..engine.pixels import mask_weight
 from ..errors import Issue, NodeError
+from ..method._kernels import warm_up as warm_up_kernels
 from ..method.frame import Frame
 from .kinds import STRUCTURE
 from .point import luma_weights
@@ -253,6 +254,12 @@ def _triangles_issues(value, where):
                                        "names, e.g. [0, 2]")]
 
 
+def _warm_layers():
+    # the node's warm-up (Node.warm_up): numba and the layer kernels, while the image is read
+    from ..method import layers  # kernel module: numba loads when a kernel first runs
+    warm_up_kernels(layers)
+
+
 @register
 class StructureLayer(Node):
     """Membership of each pixel in some triangles of a structure (METHOD.md, Layers), as a mask.
@@ -269,6 +276,7 @@ class StructureLayer(Node):
     """
 
     op = "structure_layer"
+    warm_up = staticmethod(_warm_layers)
     category = "mask"
     inputs = (Input("image", IMAGE), Input("structure", STRUCTURE))
     outputs = (Output("mask", MASK),)

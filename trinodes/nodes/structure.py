@@ -41,6 +41,7 @@ from ..engine import (
 from ..engine.pixels import mask_weight, unpremultiply
 from ..errors import Issue, StructureError
 from ..files import file_identity
+from ..method._kernels import warm_up as warm_up_kernels
 from ..method.edit import edit_structure
 from ..method.names import vertex_names
 from ..method.separation import MIN_SEPARATION_DEG, coincident_pairs, merge_coincident
@@ -126,6 +127,29 @@ def _dry_run_edits(edits) -> list:
     return []
 
 
+# The nodes' warm-ups (Node.warm_up): numba and the node's cached kernels loaded in a background
+# thread while the render reads its image.
+
+def _warm_fit():
+    from ..method import distance, fit, histogram  # kernel modules: numba loads when a kernel first runs
+    warm_up_kernels(histogram, distance, fit)
+
+
+def _warm_recolor():
+    from ..method import recolor  # kernel module: numba loads when a kernel first runs
+    warm_up_kernels(recolor)
+
+
+def _warm_filter():
+    from ..method import filter as structural  # kernel module: numba loads when a kernel first runs
+    warm_up_kernels(structural)
+
+
+def _warm_gamut():
+    from ..method import gamut  # kernel module: numba loads when a kernel first runs
+    warm_up_kernels(gamut)
+
+
 @register
 class FitStructure(Node):
     """Fit a triangular structure to an image's colours (the paper's assign/rotate loop).
@@ -146,6 +170,7 @@ class FitStructure(Node):
     """
 
     op = "fit_structure"
+    warm_up = staticmethod(_warm_fit)
     category = "structure"
     disk_cache = True
     inputs = (Input("image", IMAGE), Input("weights", MASK, optional=True,
@@ -356,6 +381,7 @@ class Recolor(ColorNode):
     Converts a differently tagged input to the working space first; the output is tagged with it."""
 
     op = "recolor"
+    warm_up = staticmethod(_warm_recolor)
     category = "structure"
     working_space = True
     inputs = (Input("image", IMAGE), Input("source", STRUCTURE), Input("target", STRUCTURE))
@@ -385,6 +411,7 @@ class StructuralFilter(ColorNode):
     ``exp(-d^2 / sigma^2)`` and is continuous."""
 
     op = "structural_filter"
+    warm_up = staticmethod(_warm_filter)
     category = "structure"
     working_space = True
     inputs = (Input("image", IMAGE), Input("structure", STRUCTURE))
@@ -434,6 +461,7 @@ class GamutReproject(ColorNode):
     in-gamut colours near the AP1 boundary."""
 
     op = "gamut_reproject"
+    warm_up = staticmethod(_warm_gamut)
     category = "structure"
     working_space = True
     params = (
