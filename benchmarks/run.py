@@ -49,6 +49,10 @@ in place to the UHD frame on one thread, ``apply(PackedImageDesc(frame, 3840, 21
     (1224x816, ``tests/lights_scenes.py``): <= 1.0 s; ``fit_structure`` (k=6) on the same frame,
     timed in the same rounds, printed beside it as its reference (``benchmarks/fit_lights.py``
     has the details: lights given, balance, relight, accuracy).
+
+Rows 8, 10 and 12 run trinodes in child processes as installed: with Python's bytecode cache
+(:func:`installed_env`; row 10 also prints its start without it, as a development shell with
+``PYTHONDONTWRITEBYTECODE`` has it).
 """
 
 from __future__ import annotations
@@ -509,11 +513,24 @@ def _timed_run(cmd, env=None) -> float:
     return time.perf_counter() - t0
 
 
+def installed_env(ctx, env=None) -> dict:
+    """``env`` (default: this process's) for a child process that runs trinodes as installed:
+    with Python's bytecode cache (pip compiles ``.pyc`` files at install; a
+    ``PYTHONDONTWRITEBYTECODE`` set in a development shell would make every child compile every
+    module it imports from source, some 0.1 s on this machine), kept in a folder of this run
+    (``PYTHONPYCACHEPREFIX``), so that nothing is written beside the sources."""
+    env = dict(os.environ if env is None else env)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = os.path.join(ctx.folder, "pycache")
+    return env
+
+
 def target_8(ctx):
     exe = os.path.join(os.path.dirname(sys.executable), "trinodes")
     cmd = [exe, "demo", "-o", os.path.join(ctx.folder, "demo")]
-    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
-               NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="numba-cold-", dir=ctx.folder))
+    env = installed_env(ctx, dict(
+        os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="numba-cold-", dir=ctx.folder)))
     cold = _timed_run(cmd, env)
     warm = min(_timed_run(cmd, env) for _ in range(2))
     return [row(8, "trinodes demo, empty numba cache", cold, 30.0, "30 s budget", 1.0,
@@ -616,24 +633,31 @@ def target_10(ctx):
     graph = os.path.join(folder, "small.json")
     small_render_graph(os.path.join(ROOT, "tests", "data", "chelsea.png"),
                        os.path.join(folder, "small-out.png")).save(graph)
-    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    dev = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = installed_env(ctx, dev)
     cli = [sys.executable, "-m", "trinodes.cli", "render", graph, "--quiet"]
     start = [sys.executable, "-c", _RENDER_START, "render", graph, "--quiet"]
     subprocess.run(cli, check=True, capture_output=True, env=env)        # warm numba's cache
-    walls, starts = [], []
+    walls, starts, sources = [], [], []
     for _ in range(max(3, ctx.repeat)):
         walls.append(_timed_run(cli, env))
         out = subprocess.run(start, check=True, capture_output=True, env=env,
                              text=True).stdout.split()
         starts.append((float(out[0]), float(out[1]), int(out[3])))
+        if "PYTHONDONTWRITEBYTECODE" in dev:     # the same without the bytecode cache (info)
+            out = subprocess.run(start, check=True, capture_output=True, env=dev,
+                                 text=True).stdout.split()
+            sources.append(float(out[1]))
     bare, before, numba_then = min(starts, key=lambda r: r[1])
     floor = start_floor(env)
+    uncached = (f"; with PYTHONDONTWRITEBYTECODE (every module compiled from source) "
+                f"{min(sources):.2f} s" if sources else "")
     return [row(10, "trinodes render 451x300 PNG, fresh process, wall", min(walls), 1.5,
                 "1.5 s budget", 1.0, note="fit k=5, edit, recolor, gamut, write PNG; warm cache"),
             row(10, "  of which before the first pixel, beyond bare import", before, 0.3,
                 "0.3 s budget", 1.0, note=f"bare import numpy, PyOpenColorIO, OpenImageIO "
                                           f"{bare:.2f} s; numba imported by then: "
-                                          f"{'yes' if numba_then else 'no'}"),
+                                          f"{'yes' if numba_then else 'no'}{uncached}"),
             row(10, "floor (info): CLI imports + numba + one cached kernel", floor, 1.5,
                 "1.5 s budget", np.inf, note="a fresh process, no graph")]
 
@@ -689,7 +713,7 @@ def target_11(ctx):
 
 def target_12(ctx):
     """End to end: the 4K chain (fit included) vs oiiotool applying one 33^3 .cube, alternating."""
-    env = dict(os.environ, TRINODES_THREADS=str(ctx.threads))
+    env = installed_env(ctx, dict(os.environ, TRINODES_THREADS=str(ctx.threads)))
     src, uhd = _chain_files(ctx, "chain-uhd", *UHD)
     cube = os.path.join(ctx.folder, "look.cube")
     g = np.linspace(0.0, 1.0, 33)
