@@ -169,15 +169,20 @@ def warm_up(*modules) -> None:
         typing.refresh()
         target.refresh()
     _launch_threads()                    # the threading layer (the fit's prange kernels)
-    if modules:
-        made = load_numba_kernels()
-        for module in modules:
-            for value in list(vars(module).values()):
-                # what Python calls: kernels and block drivers (a cached driver holds its block)
-                lazy = value.driver if isinstance(value, BlockKernel) else value
-                if isinstance(lazy, LazyKernel) and lazy.py_func.__module__ in (
-                        module.__name__, __name__):
-                    _load_cached(made[lazy])
+    if not modules:
+        return
+    load_numba_kernels()
+    from numba.core.dispatcher import Dispatcher
+
+    for module in modules:
+        for value in list(vars(module).values()):
+            # what Python calls: kernels and block drivers (a cached driver holds its block); a
+            # module imported once numba was loaded holds numba's dispatchers, not LazyKernels
+            kernel = value.driver if isinstance(value, BlockKernel) else value
+            kernel = kernel.dispatcher if isinstance(kernel, LazyKernel) else kernel
+            if isinstance(kernel, Dispatcher) and kernel.py_func.__module__ in (
+                    module.__name__, __name__):
+                _load_cached(kernel)
 
 
 def _load_cached(dispatcher) -> None:
