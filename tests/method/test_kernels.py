@@ -59,3 +59,30 @@ def test_numba_thread_count_is_set_in_each_calling_thread():
     finally:
         set_threads(budget)
     assert seen == [1]
+
+
+_WARM_PROBE = """
+import sys
+from trinodes.method import _kernels
+if sys.argv[1] == "numba first":     # the module then holds numba's dispatchers
+    _kernels.load_numba_kernels()
+from trinodes.method import gamut
+_kernels.warm_up(gamut)
+driver = gamut._preserve_kernel.driver
+driver = driver.dispatcher if isinstance(driver, _kernels.LazyKernel) else driver
+print(len(driver.overloads))
+"""
+
+
+@pytest.mark.parametrize("order", ["module first", "numba first"])
+def test_warm_up_loads_a_modules_cached_kernels_before_any_call(order):
+    import subprocess
+    import sys
+
+    from trinodes.method.gamut import gamut_reproject
+
+    gamut_reproject(np.full((1, 1, 3), 2.0, np.float32))     # compiled, in numba's cache
+    out = subprocess.run([sys.executable, "-c", _WARM_PROBE, order], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "1"
