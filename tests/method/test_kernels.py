@@ -47,6 +47,7 @@ def test_numba_thread_count_is_set_in_each_calling_thread():
     seen = []
 
     def other():
+        seen.append(_kernels.num_threads())         # before any kernel call in this thread
         _block_sums(px, out, np.float32(1.0))
         seen.append(_kernels._NUMBA.get_num_threads())
 
@@ -58,7 +59,7 @@ def test_numba_thread_count_is_set_in_each_calling_thread():
         thread.join()
     finally:
         set_threads(budget)
-    assert seen == [1]
+    assert seen == [1, 1]
 
 
 _WARM_PROBE = """

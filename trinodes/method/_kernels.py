@@ -212,8 +212,9 @@ def njit(fn=None, **options):
 
 
 def num_threads() -> int:
-    """numba's thread count (loads numba)."""
-    load_numba_kernels()
+    """numba's thread count in this thread (loads numba; the budget's, unless changed since)."""
+    if not getattr(_THREAD, "ready", False):
+        _enter_thread()
     return _NUMBA.get_num_threads()
 
 
