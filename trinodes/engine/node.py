@@ -123,6 +123,11 @@ class Node:
     #: The image input whose channels (alpha and extra channels) the first output has, as they
     #: are, or None: the checks before any pixel is read (:meth:`check_known`) look through it.
     channels_from: str | None = None
+    #: A function of no arguments that a render runs in a background thread as soon as its plan
+    #: holds this node (once per process; see :func:`~trinodes.engine.execute.start_warm_ups`),
+    #: to get ready what the node's first computation would wait for (numba, for the kernel
+    #: nodes) while earlier nodes run. It only saves time: what it raises is ignored.
+    warm_up = None
 
     # -- declaration ---------------------------------------------------------------------------
     @classmethod

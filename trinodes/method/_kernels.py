@@ -24,13 +24,14 @@ import inspect
 import math
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from trinodes.progress import compiling_notice
 from trinodes.threads import get_threads
 
-__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "num_threads", "as_pixels",
+__all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "warm_up", "num_threads", "as_pixels",
            "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
            "frame_coords", "point_coords", "JIT", "JIT_EXACT", "BLOCK", "CHUNK", "F32", "F0", "F1", "TWO_PI"]
 
@@ -53,6 +54,7 @@ prange = _prange
 _LAZY: list = []          # every LazyKernel made before numba was loaded, in order
 _LOCK = threading.RLock()
 _NUMBA = None             # the numba module once loaded
+_THREAD = threading.local()   # .ready: numba loaded and its thread count set, in this thread
 
 
 class LazyKernel:
@@ -73,7 +75,9 @@ class LazyKernel:
         self.__module__ = py_func.__module__
 
     def __call__(self, *args, **kwargs):
-        return (self.dispatcher or load_numba_kernels()[self]).__call__(*args, **kwargs)
+        if self.dispatcher is None or not getattr(_THREAD, "ready", False):
+            _enter_thread()
+        return self.dispatcher(*args, **kwargs)
 
     def __getattr__(self, name):
         if name == "dispatcher":
@@ -96,11 +100,7 @@ def load_numba_kernels() -> dict:
     global _NUMBA
     with _LOCK:
         if _NUMBA is None:
-            # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
-            # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
-            # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
-            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-            import numba  # start-up heavy (about a second): only once a kernel runs
+            numba = _import_numba()
             from numba.core import event
 
             listener = type("CompileListener", (_CompileNotice, event.Listener), {})()
@@ -118,9 +118,85 @@ def load_numba_kernels() -> dict:
             # callee in the globals must be a dispatcher by then
             for lazy, dispatcher in made.items():
                 lazy.dispatcher = dispatcher
-            numba.set_num_threads(min(get_threads(), numba.config.NUMBA_NUM_THREADS))
             _NUMBA = numba
         return {lazy: lazy.dispatcher for lazy in _LAZY}
+
+
+def _enter_thread() -> None:
+    """Load numba if need be and set its thread count from the budget in the calling thread
+    (numba's ``set_num_threads`` holds for the thread that calls it only)."""
+    load_numba_kernels()
+    _NUMBA.set_num_threads(min(get_threads(), _NUMBA.config.NUMBA_NUM_THREADS))
+    _THREAD.ready = True
+
+
+def _import_numba():
+    # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
+    # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
+    # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import numba  # start-up heavy (about a second): only once a kernel runs, or warm_up
+
+    return numba
+
+
+def warm_up(*modules) -> None:
+    """Do what the first kernel calls of a process wait for, ahead of them: import numba, load
+    its CPU target (numba's typing and lowering registries, which import ``scipy.linalg``) and
+    start its thread pool (about 0.7 s of one core on a 2-core machine); then load from numba's
+    cache what it holds of the kernels of the method ``modules`` (some 30 ms a kernel).
+
+    Meant for a background thread started as soon as a render is known to run kernels, so that it
+    overlaps the reading of the image (OpenImageIO decodes without the GIL). What is not in the
+    cache is compiled by the first call, as without a warm-up.
+
+    Examples
+    --------
+    >>> import sys
+    >>> from trinodes.method import gamut
+    >>> warm_up(gamut); "numba" in sys.modules
+    True
+    """
+    _import_numba()
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+    from numba.np.ufunc.parallel import _launch_threads
+
+    # the contexts first: making one takes the compiler lock inside the property's own lock (in
+    # that order, as a dispatcher made meanwhile in another thread does)
+    typing, target = cpu_target.typing_context, cpu_target.target_context
+    with global_compiler_lock:           # a kernel compiling meanwhile waits, as for another
+        typing.refresh()
+        target.refresh()
+    _launch_threads()                    # the threading layer (the fit's prange kernels)
+    if not modules:
+        return
+    load_numba_kernels()
+    from numba.core.dispatcher import Dispatcher
+
+    for module in modules:
+        for value in list(vars(module).values()):
+            # what Python calls: kernels and block drivers (a cached driver holds its block); a
+            # module imported once numba was loaded holds numba's dispatchers, not LazyKernels
+            kernel = value.driver if isinstance(value, BlockKernel) else value
+            kernel = kernel.dispatcher if isinstance(kernel, LazyKernel) else kernel
+            if isinstance(kernel, Dispatcher) and kernel.py_func.__module__ in (
+                    module.__name__, __name__):
+                _load_cached(kernel)
+
+
+def _load_cached(dispatcher) -> None:
+    """Load every compilation of ``dispatcher`` that numba's cache index lists for this code and
+    this machine (numba's internals: the index is the cache's own)."""
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_load_index", None)
+    if index is None:
+        return
+    codegen = dispatcher.targetctx.codegen()
+    for key in index():
+        sig = key[0]
+        if cache._index_key(sig, codegen) == key:
+            dispatcher.compile(sig)
 
 
 def njit(fn=None, **options):
@@ -136,8 +212,9 @@ def njit(fn=None, **options):
 
 
 def num_threads() -> int:
-    """numba's thread count (loads numba)."""
-    load_numba_kernels()
+    """numba's thread count in this thread (loads numba; the budget's, unless changed since)."""
+    if not getattr(_THREAD, "ready", False):
+        _enter_thread()
     return _NUMBA.get_num_threads()
 
 
@@ -282,45 +359,70 @@ def n_chunks(n_pixels: int) -> tuple[int, int]:
     return nb, (nb + CHUNK - 1) // CHUNK
 
 
-# The driver is generated per block function, with that function's arguments spelled out:
-# parallel kernels take no nested tuples (so no ``*args`` tuple of constant tuples), and a driver
-# handed the block function as an argument would not be cached. The text depends only on the
-# block function's name and arity, so numba's on-disk cache (keyed on the code and on this file)
-# serves it from the second process on.
+# The driver is generated per block function, with that function's arguments spelled out (a
+# driver handed the block function as an argument would not be cached). The text depends only on
+# the block function's name and arity, so numba's on-disk cache (keyed on the code and on this
+# file) serves it from the second process on. It is serial and releases the GIL: the blocks are
+# split between threads in Python (:meth:`BlockKernel.__call__`). A ``parallel=True`` driver
+# (numba's parfors) ran no faster and took 2-4 s more to compile, per kernel, on the first run.
 _DRIVER = '''
-def {name}(px, out, {args}, n_blocks, n_chunk, out_width, n_scratch):
+def {name}(px, out, {args}, out_width, n_scratch):
     n_px = px.shape[0] // 3
-    for c in prange(n_chunk):
-        scratch = np.empty(n_scratch, dtype=SCRATCH)
-        for blk in range(c * CHUNK, min(n_blocks, (c + 1) * CHUNK)):
-            lo = blk * BLOCK
-            hi = min(n_px, lo + BLOCK)
-            block(px[3 * lo:3 * hi], out[out_width * lo:out_width * hi], scratch, {args})
+    scratch = np.empty(n_scratch, dtype=SCRATCH)
+    for lo in range(0, n_px, BLOCK):
+        hi = min(n_px, lo + BLOCK)
+        block(px[3 * lo:3 * hi], out[out_width * lo:out_width * hi], scratch, {args})
 '''
+
+#: Below this many pixels a kernel runs on one thread (a split costs more than it saves).
+MIN_PIXELS_PER_THREAD = CHUNK * BLOCK
+
+_POOL: list = []          # [ThreadPoolExecutor, its size], made when a kernel first splits
+
+
+def _kernel_pool(n: int):
+    """The kernels' thread pool, ``n`` threads (remade when the budget changes)."""
+    with _LOCK:
+        if not _POOL or _POOL[1] != n:
+            if _POOL:
+                _POOL[0].shutdown(wait=False)
+            _POOL[:] = [ThreadPoolExecutor(n, thread_name_prefix="trinodes-kernel"), n]
+        return _POOL[0]
 
 
 class BlockKernel:
-    """A per-block function run over every block of an image, chunks of blocks in parallel."""
+    """A per-block function run over every block of an image, runs of blocks on each thread."""
 
     def __init__(self, block, out_width: int, scratch: int, scratch_dtype):
         py = block.py_func
         n_args = len(inspect.signature(py).parameters) - 3
         name = f"_blocks_{py.__module__.rsplit('.', 1)[-1]}_{py.__name__.lstrip('_')}"
-        namespace = {"np": np, "prange": prange, "BLOCK": BLOCK, "CHUNK": CHUNK, "block": block,
-                     "SCRATCH": scratch_dtype}
+        namespace = {"np": np, "BLOCK": BLOCK, "block": block, "SCRATCH": scratch_dtype}
         args = ", ".join(f"arg{i}" for i in range(n_args))   # no clash with the driver's names
         exec(compile(_DRIVER.format(name=name, args=args), __file__, "exec"), namespace)
         fn = namespace[name]
         fn.__module__ = __name__
-        self.driver = njit(parallel=True, **JIT)(fn)   # compiled on first call
+        self.driver = njit(nogil=True, **JIT)(fn)   # compiled on first call
         self.out_width, self.scratch = out_width, scratch
 
     def __call__(self, px, out, *args):
         """Run over ``px`` (flat float32, 3 numbers a pixel) into ``out`` (flat, ``out_width``
         numbers a pixel); ``args`` follow the block function's own ``(px, out, scratch)``."""
         n_px = px.shape[0] // 3
-        if n_px:
-            self.driver(px, out, *args, *n_chunks(n_px), self.out_width, self.scratch)
+        threads = min(get_threads(), n_px // MIN_PIXELS_PER_THREAD)
+        if threads <= 1:
+            if n_px:
+                self.driver(px, out, *args, self.out_width, self.scratch)
+            return
+        w = self.out_width
+        # whole blocks per thread, so that the blocks are those of a one-thread run
+        bounds = [min(n_px, -(-n_px * i // threads // BLOCK) * BLOCK) for i in range(threads)]
+        bounds.append(n_px)
+        futures = [_kernel_pool(threads).submit(self.driver, px[3 * lo:3 * hi],
+                                                out[w * lo:w * hi], *args, w, self.scratch)
+                   for lo, hi in zip(bounds[:-1], bounds[1:], strict=True) if hi > lo]
+        for future in futures:
+            future.result()
 
 
 def block_kernel(out_width: int = 3, scratch: int = 0, scratch_dtype=np.float32):
