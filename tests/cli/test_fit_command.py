@@ -66,3 +66,13 @@ def test_a_missing_image_is_named_as_given(tmp_path, capsys):
     missing = str(tmp_path / "missing.png")
     assert main(["fit", missing, "-o", str(tmp_path / "s.json")]) == 2
     assert capsys.readouterr().err == f"trinodes: error: {missing}: no such image file\n"
+
+
+@pytest.mark.parametrize("level", ["--verbose", "--quiet"])
+def test_verbose_says_what_the_fit_ran_on_and_its_timings(tmp_path, capsys, level):
+    out = tmp_path / "s.json"
+    assert main(["fit", os.path.join(DATA, "pigs.jpg"), "-k", "3", "-o", str(out), level]) == 0
+    err = capsys.readouterr().err
+    assert ("colour: config " in err) == (level == "--verbose")
+    assert ("fit: binned: " in err and " iterations, converged" in err) == (level == "--verbose")
+    assert (" ms" in err) == (level == "--verbose")

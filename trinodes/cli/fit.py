@@ -19,7 +19,7 @@ import numpy as np
 
 from ..engine.graph import Graph
 from ..errors import TrinodesError
-from .options import EXIT_OK, context_vars, in_user_terms
+from .options import EXIT_OK, colour_setup, command_log, context_vars, in_user_terms
 
 __all__ = ["add_fit_args", "fit_graph", "fit_terms", "cmd_fit"]
 
@@ -95,7 +95,10 @@ def fit_terms(args) -> dict:
 
 def cmd_fit(args) -> int:
     g = fit_graph(args)
+    log = command_log(args)
     try:
+        if log.enabled("debug"):
+            log.debug(colour_setup(g.check(ocio=args.ocio, context_vars=context_vars(args))))
         result = g.render(ocio=args.ocio, context_vars=context_vars(args),
                           targets=["fit", "out"])
     except TrinodesError as exc:
@@ -104,6 +107,10 @@ def cmd_fit(args) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     s = result.outputs["fit"]["structure"]
     info = s.meta.get("fit", {})
+    if log.enabled("debug"):
+        log.debug(_fit_details(info))
+        for name, seconds in result.timings.items():
+            log.debug(f"  {name:<24} {seconds * 1000:9.1f} ms")
     share = info.get("share", [float("nan")] * s.k)
     print(f"{args.image}: {s.k} triangles, axis {_fmt(s.black)} -> {_fmt(s.white)}, "
           f"{info.get('iterations', '?')} iterations, "
@@ -115,6 +122,18 @@ def cmd_fit(args) -> int:
         print(_auto_k_line(info["auto_k"]))
     print(f"wrote {result.written[0]}")
     return EXIT_OK
+
+
+def _fit_details(info: dict) -> str:
+    """What the fit ran on and how it ended (``--log-level debug``)."""
+    if info.get("binned"):
+        cloud = (f"binned: {'x'.join(str(b) for b in info.get('bins', []))} cells, "
+                 f"{info.get('points', '?')} points (cells, and pixels of the cells split)")
+    else:
+        cloud = f"every pixel: {info.get('points', '?')} points"
+    return (f"fit: {cloud}; init {info.get('init', '?')}; {info.get('iterations', '?')} "
+            f"iterations, {'converged' if info.get('converged') else 'not converged'}; "
+            f"empty triangles {info.get('empty') or 'none'}; merged {info.get('merged') or 'none'}")
 
 
 def _auto_k_line(auto: dict) -> str:
