@@ -316,6 +316,7 @@ def _moves(cloud, frame, state):
 
 def _labels_key(labels):
     """A digest of an assignment (to recognise one seen before)."""
+    labels = labels.astype(np.uint8) if labels.max(initial=0) < 256 else labels  # less to hash
     return hashlib.blake2b(np.ascontiguousarray(labels).tobytes(), digest_size=16).digest()
 
 

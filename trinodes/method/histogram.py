@@ -331,7 +331,8 @@ def _spread(sample, frame):
     i = np.minimum((theta % TWO_PI) * (n[0] / TWO_PI), n[0] - 1).astype(np.int64)
     j = np.minimum(sr * (n[1] / max(sr.max(), 1e-30)), n[1] - 1).astype(np.int64)
     k = np.minimum((sh - sh.min()) * (n[2] / max(np.ptp(sh), 1e-30)), n[2] - 1).astype(np.int64)
-    return bool(np.unique((i * n[1] + j) * n[2] + k).shape[0] >= _SPREAD * s.shape[0])
+    occupied = np.bincount((i * n[1] + j) * n[2] + k, minlength=int(np.prod(n)))  # (np.unique sorts)
+    return bool(np.count_nonzero(occupied) >= _SPREAD * s.shape[0])
 
 
 class Binned:
