@@ -115,6 +115,7 @@ _EXTENT_TOL = 1e-4  # relative to L
 _SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
+_SPLIT_NEAR = 2  # hue cells around those split first whose pixels are sorted with theirs
 
 
 # --------------------------------------------------------------------------------------------
@@ -439,7 +440,7 @@ class _Refined:
         return np.any(labels != labels[:, :1], axis=1)
 
     def _fetch(self, cells, outside):
-        pixels, owner = self.binned.pixels(cells, outside)
+        pixels, owner = self.binned.pixels(cells, outside, _SPLIT_NEAR)
         # the pixels come cell by cell: keep where each cell's run starts
         starts = np.flatnonzero(np.diff(owner, prepend=-2))
         self.parts.append((pixels, owner[starts], starts, np.diff(starts, append=owner.shape[0])))

@@ -22,7 +22,8 @@ every pixel (float32, branch-free, SIMD), then the float64 sums of its cell, in 
 into the sums of its chunk of pixels; the chunks (at most 8) are fixed by the image and grid
 sizes and added in chunk order, so the histogram is bitwise the same whatever the thread count.
 The cell of every pixel is kept (:class:`Binned`), so that the fit can split chosen cells back
-into their pixels (a counting sort of the pixels by cell, made when first needed); the few
+into their pixels (a counting sort by cell of the pixels of the cells asked for and of those
+near them in hue, made when first needed); the few
 pixels outside the sampled range are set apart (the fit takes them as pixels;
 :func:`color_histogram` counts them in the edge cells they are clamped to).
 """
@@ -216,11 +217,11 @@ def _bin_kernel(px, flat, mask, has_mask, fs, fp, inv_rmin, grid, cid, acc, coun
 
 
 @njit(parallel=True, **_JIT)
-def _order_kernel(cid, n_cells, at, order):
-    """The pixels sorted by cell (pixel order within a cell; those weighing nothing left out,
-    those outside the grid's range last): a counting sort in the chunks of pixels of
-    :func:`_bin_kernel`, ``at`` (chunks x (n_cells + 1)) being where each chunk's pixels of each
-    cell start in ``order``."""
+def _order_kernel(cid, n_cells, slot, at, order):
+    """The pixels of chosen cells sorted by cell (pixel order within a cell): a counting sort in
+    the chunks of pixels of :func:`_bin_kernel`. ``slot`` (``n_cells + 1``; the last: outside
+    the grid's range) numbers the chosen cells (-1: not chosen), ``at`` (chunks x chosen cells)
+    is where each chunk's pixels of each chosen cell start in ``order``."""
     n_px = cid.shape[0]
     nchunks = at.shape[0]
     step = ((n_px + BLOCK - 1) // BLOCK + nchunks - 1) // nchunks * BLOCK
@@ -228,9 +229,10 @@ def _order_kernel(cid, n_cells, at, order):
         for n in range(c * step, min(n_px, (c + 1) * step)):
             code = cid[n]
             if code != -1:
-                cell = code if code >= 0 else n_cells
-                order[at[c, cell]] = n
-                at[c, cell] += 1
+                s = slot[code if code >= 0 else n_cells]
+                if s >= 0:
+                    order[at[c, s]] = n
+                    at[c, s] += 1
 
 
 # --------------------------------------------------------------------------------------------
@@ -410,16 +412,24 @@ class Binned:
         return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
                      sums[:, 3].copy())
 
-    def pixels(self, split, outside):
+    def pixels(self, split, outside, near=0):
         """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
         if ``outside``, those outside the grid: a :class:`Cloud` (cell by cell, in pixel order
-        within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each."""
-        if self._order is None:
-            self._sort()
-        order, first, last = self._order
+        within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each.
+
+        The pixels are sorted by cell (one pass over the cells of the pixels) for the cells
+        asked for the first time, and, ahead of later calls, for the occupied cells within
+        ``near`` hue cells of them."""
         rows = np.flatnonzero(split)
         if outside:
-            rows = np.append(rows, len(first) - 1)   # the last bucket: outside the grid
+            rows = np.append(rows, self.index.shape[0])   # the last row: outside the grid
+        if self._order is None:
+            n = self.index.shape[0] + 1
+            self._order = [np.zeros(0, np.int32), np.full(n, -1, np.int64), np.zeros(n, np.int64)]
+        order, first, last = self._order
+        if np.any(first[rows] < 0):
+            self._sort(np.union1d(rows, self._near(rows, near)))
+            order, first, last = self._order
         lo = first[rows]
         count = last[rows] - lo
         idx = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
@@ -433,19 +443,35 @@ class Binned:
         keep = weights > 0   # (where the float32 weight of the cells and the float64 disagree)
         return Cloud(points[keep], weights[keep]), owner[keep]
 
-    def _sort(self):
-        """Sort the pixels by cell (see :func:`_order_kernel`): the pixel numbers, and where the
-        pixels of each occupied cell (then those outside the grid) start."""
+    def _near(self, rows, near):
+        """Rows of the occupied cells within ``near`` hue cells of the cells ``rows``."""
+        cells = self.index[rows[rows < self.index.shape[0]]]
+        if near <= 0 or cells.shape[0] == 0:
+            return np.zeros(0, np.int64)
+        n_hue, per_hue = int(self.shape[0]), int(self.shape[1] * self.shape[2])
+        i, rest = np.divmod(cells, per_hue)
+        shift = np.arange(-near, near + 1)
+        around = ((i[:, None] + shift) % n_hue * per_hue + rest[:, None]).ravel()
+        at = np.minimum(np.searchsorted(self.index, around), self.index.shape[0] - 1)
+        return at[self.index[at] == around]
+
+    def _sort(self, rows):
+        """Sort the pixels of the cells ``rows`` (rows of :attr:`cells`; the last: outside the
+        grid) not sorted yet by cell (see :func:`_order_kernel`), after those sorted before."""
+        order, first, last = self._order
+        rows = rows[first[rows] < 0]
         n_cells = int(np.prod(self.shape))
-        count, self._count = self._count, None
+        cells = np.append(self.index, n_cells)[rows]
+        slot = np.full(n_cells + 1, -1, np.int32)
+        slot[cells] = np.arange(rows.shape[0], dtype=np.int32)
+        count = self._count[:, cells]
         per_cell = count.sum(axis=0)
-        first = np.concatenate([[0], np.cumsum(per_cell)[:-1]])
-        at = first + np.cumsum(count, axis=0) - count   # chunk c of a cell after chunks < c
-        order = np.empty(int(per_cell.sum()), np.int32)
-        _order_kernel(self.cid, n_cells, at, order)
-        bounds = np.append(first, per_cell.sum())
-        rows = np.append(self.index, n_cells)
-        self._order = order, bounds[rows], bounds[rows + 1]
+        start = order.shape[0] + np.concatenate([[0], np.cumsum(per_cell)[:-1]]).astype(np.int64)
+        at = start - order.shape[0] + np.cumsum(count, axis=0) - count   # chunk c after < c
+        more = np.empty(int(per_cell.sum()), np.int32)
+        _order_kernel(self.cid, n_cells, slot, at, more)
+        first[rows], last[rows] = start, start + per_cell
+        self._order[0] = np.concatenate([order, more])
 
     def corners(self):
         """The corners of every occupied cell: ``(points, at)``, ``points`` (float32, ``(P, 3)``)
