@@ -5,8 +5,8 @@ Distance to a triangle
 Exact Euclidean distance from colours to the closed triangles ``(black, white, t_i)`` of a
 structure, and the closest point on them (METHOD.md, "Distance to a triangle").
 
-Public API: :func:`triangle_distance`, :func:`nearest_triangle`, :func:`structure_params`,
-:func:`assign_accumulate`.
+Public API: :func:`triangle_distance`, :func:`nearest_triangle`, :func:`triangle_distances`,
+:func:`structure_params`, :func:`assign_accumulate`.
 
 The closest point follows Ericson's region method (*Real-Time Collision Detection*, 5.1.5): the
 Voronoi region of the point (a vertex, an edge or the face) is found from six dot products and the
@@ -47,7 +47,8 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
 )
 from trinodes.method.frame import Frame
 
-__all__ = ["triangle_distance", "nearest_triangle", "structure_params", "assign_accumulate"]
+__all__ = ["triangle_distance", "nearest_triangle", "triangle_distances", "structure_params",
+           "assign_accumulate"]
 
 #: ``|ab x ac|^2 <= _DEGENERATE_EPS * |ab|^2 |ac|^2`` (sine squared of the corner) counts as flat.
 _DEGENERATE_EPS = 1e-20
@@ -410,6 +411,30 @@ def nearest_triangle(points, structure, return_point=False):
     if return_point:
         return idx.reshape(lead), d.reshape(lead), P.reshape(lead + (3,))
     return idx.reshape(lead), d.reshape(lead)
+
+
+def triangle_distances(points, black, white, vertices):
+    """Distance from each float32 point to every triangle of a structure, float32 ``(k, N)``.
+
+    Uses the float32 variant of the :func:`nearest_triangle` kernel (one triangle at a time):
+    the distances are those of the structure kernels, rounded to float32.
+
+    Examples
+    --------
+    >>> d = triangle_distances(np.array([[0.9, 0.1, 0.1]], np.float32), (0, 0, 0), (1, 1, 1),
+    ...                        [[1, 0, 0], [0, 0, 1]])
+    >>> d.shape, bool(d[0, 0] < d[1, 0])
+    ((2, 1), True)
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3)
+    fp, tp = structure_params(black, white, vertices)
+    n = pts.shape[0]
+    d = np.empty((tp.shape[0], n), np.float32)
+    idx = np.empty(n, dtype=np.intp)
+    P = np.empty((1, 3), np.float32)
+    for i in range(tp.shape[0]):
+        _nearest_kernel(pts, fp, np.ascontiguousarray(tp[i:i + 1]), idx, d[i], P, False)
+    return d
 
 
 def assign_chunks(n: int) -> int:

@@ -78,7 +78,7 @@ import math
 import numpy as np
 
 from trinodes.errors import StructureError
-from trinodes.method.distance import assign_accumulate
+from trinodes.method.distance import assign_accumulate, triangle_distances
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method.histogram import (
     DEFAULT_BINS,
@@ -116,6 +116,8 @@ _SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this sma
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
 _SPLIT_NEAR = 2  # hue cells around those split first whose pixels are sorted with theirs
+_CORNER_SLACK = 1e-5  # relative to L: more than the float32 rounding of the corners' distances
+_CORNER_RECHECK = 0.5  # corners re-assigned at most (share) before their margins are renewed
 
 
 # --------------------------------------------------------------------------------------------
@@ -424,26 +426,61 @@ class _Refined:
         self.binned = binned
         n = binned.cells.points.shape[0]
         self.fetched = np.zeros(n, bool)
-        self.parts = []   # fetched pixels and the cell (row of binned.cells) of each, -1: outside
+        # the fetched pixels (cell by cell) and the cell (row of binned.cells) of each, -1: outside
+        self.pixels = self.owner = None
         self.cloud, self._split, self.coarse = binned.cells, None, True
         self.splittable = binned.counts <= _SPLIT_MAX_PIXELS
-        self._corners = None
+        self._corners = self._margins = None
 
     def _ambiguous(self, frame, state):
         """Cells (of :attr:`binned`) whose corners do not all share a nearest triangle."""
         if self._corners is None:
-            self._corners = self.binned.corners()
+            points, at = self.binned.corners()
+            self._corners = points, np.ascontiguousarray(at.T)
         points, at = self._corners
-        verts = frame.from_cylindrical(state.theta, state.r, state.h)
-        labels = assign_accumulate(points, np.zeros(points.shape[0]), frame.black, frame.white,
-                                   verts)[0][at]
-        return np.any(labels != labels[:, :1], axis=1)
+        labels = self._corner_labels(frame, frame.from_cylindrical(state.theta, state.r, state.h))
+        first = labels[at[0]]
+        out = np.zeros(at.shape[1], bool)
+        for corner in at[1:]:
+            out |= labels[corner] != first
+        return out
+
+    def _corner_labels(self, frame, verts):
+        """Nearest triangle of every corner at the vertices ``verts``. A triangle moves by no
+        more than its vertex, so a corner whose two nearest triangles were more than ``2 D``
+        apart at the vertices of :attr:`_margins` keeps its triangle while no vertex moved by
+        ``D`` from them; only the others are assigned again (the margins are renewed when they
+        are more than ``_CORNER_RECHECK`` of the corners)."""
+        points = self._corners[0]
+        if self._margins is not None:
+            ref, labels, margin = self._margins
+            moved = float(np.sqrt(np.max(np.sum((verts - ref) ** 2, axis=1))))
+            again = np.flatnonzero(margin <= 2.0 * moved + _CORNER_SLACK * frame.L)
+            if again.shape[0] <= _CORNER_RECHECK * points.shape[0]:
+                labels = labels.copy()
+                labels[again] = assign_accumulate(points[again], np.zeros(again.shape[0]),
+                                                  frame.black, frame.white, verts)[0]
+                return labels
+        d = triangle_distances(points, frame.black, frame.white, verts).astype(np.float64)
+        labels = np.argmin(d, axis=0).astype(np.int32)
+        nearest, second = np.full((2, points.shape[0]), np.inf)
+        for row in d:   # (k is small; np.partition along the short axis is slow)
+            second = np.minimum(second, np.maximum(nearest, row))
+            nearest = np.minimum(nearest, row)
+        margin = second - nearest
+        self._margins = verts, labels, margin
+        again = np.flatnonzero(margin <= _CORNER_SLACK * frame.L)   # near ties: as assigned
+        labels[again] = assign_accumulate(points[again], np.zeros(again.shape[0]), frame.black,
+                                          frame.white, verts)[0]
+        return labels
 
     def _fetch(self, cells, outside):
         pixels, owner = self.binned.pixels(cells, outside, _SPLIT_NEAR)
-        # the pixels come cell by cell: keep where each cell's run starts
-        starts = np.flatnonzero(np.diff(owner, prepend=-2))
-        self.parts.append((pixels, owner[starts], starts, np.diff(starts, append=owner.shape[0])))
+        if self.pixels is not None:
+            pixels = Cloud(np.concatenate([self.pixels.points, pixels.points]),
+                           np.concatenate([self.pixels.weights, pixels.weights]))
+            owner = np.concatenate([self.owner, owner])
+        self.pixels, self.owner = pixels, owner
         self.fetched |= cells
 
     def cloud_at(self, frame, state, move):
@@ -454,7 +491,7 @@ class _Refined:
             self.cloud, self._split = self.binned.cells, None
             return self.cloud
         split = self._ambiguous(frame, state) & self.splittable
-        outside = not self.parts and self.binned.has_outside
+        outside = self.pixels is None and self.binned.has_outside
         missing = split & ~self.fetched
         if missing.any() or outside:
             self._fetch(missing, outside)
@@ -464,12 +501,10 @@ class _Refined:
         cells = self.binned.cells
         whole = np.flatnonzero(~split)
         points, weights = [cells.points[whole]], [cells.weights[whole]]
-        for pixels, rows, starts, counts in self.parts:
-            use = np.where(rows >= 0, split[rows], True)
-            lo, n = starts[use], counts[use]
-            take = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(n.sum())
-            points.append(pixels.points[take])
-            weights.append(pixels.weights[take])
+        if self.pixels is not None:
+            take = np.flatnonzero(np.append(split, True)[self.owner])   # (owner -1: outside)
+            points.append(self.pixels.points[take])
+            weights.append(self.pixels.weights[take])
         self.cloud = Cloud(np.concatenate(points), np.concatenate(weights))
         return self.cloud
 
