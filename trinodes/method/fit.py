@@ -115,7 +115,7 @@ _EXTENT_TOL = 1e-4  # relative to L
 _SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
-_SPLIT_NEAR = 2  # hue cells around those split first whose pixels are sorted with theirs
+_SPLIT_AHEAD_DEG = 1.0  # the pixels of cells a boundary comes near within this turn: sorted early
 _CORNER_SLACK = 1e-5  # relative to L: more than the float32 rounding of the corners' distances
 _CORNER_RECHECK = 0.5  # corners re-assigned at most (share) before their margins are renewed
 
@@ -474,8 +474,14 @@ class _Refined:
                                           frame.white, verts)[0]
         return labels
 
-    def _fetch(self, cells, outside):
-        pixels, owner = self.binned.pixels(cells, outside, _SPLIT_NEAR)
+    def _fetch(self, frame, cells, outside):
+        # cells a boundary comes near while the vertices turn by _SPLIT_AHEAD_DEG: sorted now
+        at = self._corners[1]
+        ref, _, margin = self._margins
+        _, r, _ = frame.to_cylindrical(ref)
+        near = margin[at] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG) * r.max()
+        ahead = np.any(near, axis=0) & self.splittable
+        pixels, owner = self.binned.pixels(cells, outside, ahead)
         if self.pixels is not None:
             pixels = Cloud(np.concatenate([self.pixels.points, pixels.points]),
                            np.concatenate([self.pixels.weights, pixels.weights]))
@@ -494,7 +500,7 @@ class _Refined:
         outside = self.pixels is None and self.binned.has_outside
         missing = split & ~self.fetched
         if missing.any() or outside:
-            self._fetch(missing, outside)
+            self._fetch(frame, missing, outside)
         elif self._split is not None and np.array_equal(split, self._split):
             return self.cloud
         self._split = split

@@ -23,7 +23,7 @@ into the sums of its chunk of pixels; the chunks (at most 8) are fixed by the im
 sizes and added in chunk order, so the histogram is bitwise the same whatever the thread count.
 The cell of every pixel is kept (:class:`Binned`), so that the fit can split chosen cells back
 into their pixels (a counting sort by cell of the pixels of the cells asked for and of those
-near them in hue, made when first needed); the few
+the fit expects to ask for, made when first needed); the few
 pixels outside the sampled range are set apart (the fit takes them as pixels;
 :func:`color_histogram` counts them in the edge cells they are clamped to).
 """
@@ -412,14 +412,14 @@ class Binned:
         return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
                      sums[:, 3].copy())
 
-    def pixels(self, split, outside, near=0):
+    def pixels(self, split, outside, ahead=None):
         """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
         if ``outside``, those outside the grid: a :class:`Cloud` (cell by cell, in pixel order
         within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each.
 
         The pixels are sorted by cell (one pass over the cells of the pixels) for the cells
-        asked for the first time, and, ahead of later calls, for the occupied cells within
-        ``near`` hue cells of them."""
+        asked for the first time, and, ahead of later calls, for the cells ``ahead`` (a boolean
+        per cell) not sorted yet."""
         rows = np.flatnonzero(split)
         if outside:
             rows = np.append(rows, self.index.shape[0])   # the last row: outside the grid
@@ -428,7 +428,7 @@ class Binned:
             self._order = [np.zeros(0, np.int32), np.full(n, -1, np.int64), np.zeros(n, np.int64)]
         order, first, last = self._order
         if np.any(first[rows] < 0):
-            self._sort(np.union1d(rows, self._near(rows, near)))
+            self._sort(rows if ahead is None else np.union1d(rows, np.flatnonzero(ahead)))
             order, first, last = self._order
         lo = first[rows]
         count = last[rows] - lo
@@ -442,18 +442,6 @@ class Binned:
         owner = np.repeat(np.where(rows < self.index.shape[0], rows, -1), count)
         keep = weights > 0   # (where the float32 weight of the cells and the float64 disagree)
         return Cloud(points[keep], weights[keep]), owner[keep]
-
-    def _near(self, rows, near):
-        """Rows of the occupied cells within ``near`` hue cells of the cells ``rows``."""
-        cells = self.index[rows[rows < self.index.shape[0]]]
-        if near <= 0 or cells.shape[0] == 0:
-            return np.zeros(0, np.int64)
-        n_hue, per_hue = int(self.shape[0]), int(self.shape[1] * self.shape[2])
-        i, rest = np.divmod(cells, per_hue)
-        shift = np.arange(-near, near + 1)
-        around = ((i[:, None] + shift) % n_hue * per_hue + rest[:, None]).ravel()
-        at = np.minimum(np.searchsorted(self.index, around), self.index.shape[0] - 1)
-        return at[self.index[at] == around]
 
     def _sort(self, rows):
         """Sort the pixels of the cells ``rows`` (rows of :attr:`cells`; the last: outside the
