@@ -279,3 +279,14 @@ def test_assign_accumulate_matches_nearest():
         assert sw[i] == pytest.approx(w[sel].sum())
         np.testing.assert_allclose(sc[i], (w[sel, None] * pts[sel]).sum(axis=0), rtol=1e-9)
         assert sd[i] == pytest.approx((w[sel] * d[sel]).sum(), rel=1e-6)
+
+
+def test_triangle_distances_match_triangle_distance():
+    from trinodes.method.distance import triangle_distances
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-0.3, 1.3, (2000, 3))
+    verts = np.array([[0.9, 0.2, 0.1], [0.1, 0.8, 0.2], [0.5, 0.5, 0.5], [1.4, 1.2, 1.3]])
+    d = triangle_distances(pts, (0, 0, 0), (1, 1, 1), verts)
+    for i, v in enumerate(verts):
+        np.testing.assert_allclose(d[i], triangle_distance(pts, (0, 0, 0), (1, 1, 1), v)[0],
+                                   rtol=0, atol=1e-12)

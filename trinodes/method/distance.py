@@ -413,28 +413,42 @@ def nearest_triangle(points, structure, return_point=False):
     return idx.reshape(lead), d.reshape(lead)
 
 
-def triangle_distances(points, black, white, vertices):
-    """Distance from each float32 point to every triangle of a structure, float32 ``(k, N)``.
+def _segment_dist2(px, py, ax, ay, bx, by):
+    """Squared 2-D distance from the points ``(px, py)`` to the segment ``a b`` (numpy)."""
+    ex, ey = bx - ax, by - ay
+    ee = ex * ex + ey * ey
+    t = np.clip(((px - ax) * ex + (py - ay) * ey) / ee, 0.0, 1.0) if ee > 0 else 0.0
+    return (px - ax - t * ex) ** 2 + (py - ay - t * ey) ** 2
 
-    Uses the float32 variant of the :func:`nearest_triangle` kernel (one triangle at a time):
-    the distances are those of the structure kernels, rounded to float32.
+
+def triangle_distances(points, black, white, vertices):
+    """Distance from each point to every triangle of a structure, ``(k, N)`` float64.
+
+    Vectorised numpy (no compiled kernel): in the axis frame, the squared distance normal to the
+    triangle's half-plane plus the 2-D distance inside it (0 inside the triangle, else the
+    nearest of its edges). Equal to :func:`triangle_distance` to rounding.
 
     Examples
     --------
-    >>> d = triangle_distances(np.array([[0.9, 0.1, 0.1]], np.float32), (0, 0, 0), (1, 1, 1),
-    ...                        [[1, 0, 0], [0, 0, 1]])
+    >>> d = triangle_distances([[0.9, 0.1, 0.1]], (0, 0, 0), (1, 1, 1), [[1, 0, 0], [0, 0, 1]])
     >>> d.shape, bool(d[0, 0] < d[1, 0])
     ((2, 1), True)
     """
-    pts = np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3)
     fp, tp = structure_params(black, white, vertices)
-    n = pts.shape[0]
-    d = np.empty((tp.shape[0], n), np.float32)
-    idx = np.empty(n, dtype=np.intp)
-    P = np.empty((1, 3), np.float32)
-    for i in range(tp.shape[0]):
-        _nearest_kernel(pts, fp, np.ascontiguousarray(tp[i:i + 1]), idx, d[i], P, False)
-    return d
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3) - fp[0:3]
+    x, y, h, L = p @ fp[3:6], p @ fp[6:9], p @ fp[9:12], fp[12]
+    out = np.empty((tp.shape[0], p.shape[0]))
+    for i, (c, s, rt, ht) in enumerate(tp[:, :4]):
+        xr, z = x * c + y * s, y * c - x * s
+        d2 = np.minimum(np.minimum(_segment_dist2(xr, h, 0.0, 0.0, 0.0, L),
+                                   _segment_dist2(xr, h, 0.0, L, rt, ht)),
+                        _segment_dist2(xr, h, rt, ht, 0.0, 0.0))
+        if rt > 0:   # inside: on the inner side of all three edges
+            inside = ((xr >= 0) & (rt * (h - L) - (ht - L) * xr <= 0)
+                      & (ht * xr - rt * h <= 0))
+            d2 = np.where(inside, 0.0, d2)
+        out[i] = np.sqrt(z * z + d2)
+    return out
 
 
 def assign_chunks(n: int) -> int:

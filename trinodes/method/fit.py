@@ -461,7 +461,7 @@ class _Refined:
                 labels[again] = assign_accumulate(points[again], np.zeros(again.shape[0]),
                                                   frame.black, frame.white, verts)[0]
                 return labels
-        d = triangle_distances(points, frame.black, frame.white, verts).astype(np.float64)
+        d = triangle_distances(points, frame.black, frame.white, verts)
         labels = np.argmin(d, axis=0).astype(np.int32)
         nearest, second = np.full((2, points.shape[0]), np.inf)
         for row in d:   # (k is small; np.partition along the short axis is slow)
