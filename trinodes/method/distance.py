@@ -5,8 +5,8 @@ Distance to a triangle
 Exact Euclidean distance from colours to the closed triangles ``(black, white, t_i)`` of a
 structure, and the closest point on them (METHOD.md, "Distance to a triangle").
 
-Public API: :func:`triangle_distance`, :func:`nearest_triangle`, :func:`structure_params`,
-:func:`assign_accumulate`.
+Public API: :func:`triangle_distance`, :func:`nearest_triangle`, :func:`triangle_distances`,
+:func:`structure_params`, :func:`assign_accumulate`.
 
 The closest point follows Ericson's region method (*Real-Time Collision Detection*, 5.1.5): the
 Voronoi region of the point (a vertex, an edge or the face) is found from six dot products and the
@@ -47,7 +47,8 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
 )
 from trinodes.method.frame import Frame
 
-__all__ = ["triangle_distance", "nearest_triangle", "structure_params", "assign_accumulate"]
+__all__ = ["triangle_distance", "nearest_triangle", "triangle_distances", "structure_params",
+           "assign_accumulate"]
 
 #: ``|ab x ac|^2 <= _DEGENERATE_EPS * |ab|^2 |ac|^2`` (sine squared of the corner) counts as flat.
 _DEGENERATE_EPS = 1e-20
@@ -410,6 +411,44 @@ def nearest_triangle(points, structure, return_point=False):
     if return_point:
         return idx.reshape(lead), d.reshape(lead), P.reshape(lead + (3,))
     return idx.reshape(lead), d.reshape(lead)
+
+
+def _segment_dist2(px, py, ax, ay, bx, by):
+    """Squared 2-D distance from the points ``(px, py)`` to the segment ``a b`` (numpy)."""
+    ex, ey = bx - ax, by - ay
+    ee = ex * ex + ey * ey
+    t = np.clip(((px - ax) * ex + (py - ay) * ey) / ee, 0.0, 1.0) if ee > 0 else 0.0
+    return (px - ax - t * ex) ** 2 + (py - ay - t * ey) ** 2
+
+
+def triangle_distances(points, black, white, vertices):
+    """Distance from each point to every triangle of a structure, ``(k, N)`` float64.
+
+    Vectorised numpy (no compiled kernel): in the axis frame, the squared distance normal to the
+    triangle's half-plane plus the 2-D distance inside it (0 inside the triangle, else the
+    nearest of its edges). Equal to :func:`triangle_distance` to rounding.
+
+    Examples
+    --------
+    >>> d = triangle_distances([[0.9, 0.1, 0.1]], (0, 0, 0), (1, 1, 1), [[1, 0, 0], [0, 0, 1]])
+    >>> d.shape, bool(d[0, 0] < d[1, 0])
+    ((2, 1), True)
+    """
+    fp, tp = structure_params(black, white, vertices)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3) - fp[0:3]
+    x, y, h, L = p @ fp[3:6], p @ fp[6:9], p @ fp[9:12], fp[12]
+    out = np.empty((tp.shape[0], p.shape[0]))
+    for i, (c, s, rt, ht) in enumerate(tp[:, :4]):
+        xr, z = x * c + y * s, y * c - x * s
+        d2 = np.minimum(np.minimum(_segment_dist2(xr, h, 0.0, 0.0, 0.0, L),
+                                   _segment_dist2(xr, h, 0.0, L, rt, ht)),
+                        _segment_dist2(xr, h, rt, ht, 0.0, 0.0))
+        if rt > 0:   # inside: on the inner side of all three edges
+            inside = ((xr >= 0) & (rt * (h - L) - (ht - L) * xr <= 0)
+                      & (ht * xr - rt * h <= 0))
+            d2 = np.where(inside, 0.0, d2)
+        out[i] = np.sqrt(z * z + d2)
+    return out
 
 
 def assign_chunks(n: int) -> int:
