@@ -21,7 +21,7 @@ Pipeline
    photograph the fit is within 0.01° of the every-pixel one; 0.5° documented). *Spread*
    colours (noise, grain: at least 40 % of the sampled pixels in a fine cell of their own) get
    360 x 16 x 8 cells (or the ``bins`` given), and they, like the cells of any image of at most
-   2**18 pixels, are taken whole except near the nearest-triangle boundaries once the vertices
+   2**16 pixels, are taken whole except near the nearest-triangle boundaries once the vertices
    move little: at every iterate whose largest move (the last one, or this one on the cells) is
    at most 1°, a cell whose eight corners do not all have the same nearest triangle (at that
    iterate's vertices) is *ambiguous* and is replaced by its pixels (fetched from the image
@@ -112,7 +112,7 @@ _GREY_EPS = 1e-6  # relative to L: closer to the axis than this is grey (float32
 _AUTO_K_MAX = 8
 _EXTENT_ROUNDS = 5
 _EXTENT_TOL = 1e-4  # relative to L
-_SPLIT_ALWAYS_PIXELS = 1 << 18  # the binned fit splits cells of images this small, spread or not
+_SPLIT_ALWAYS_PIXELS = 1 << 16  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
 _SPLIT_AHEAD_DEG = 1.0  # the pixels of cells a boundary comes near within this turn: sorted early
