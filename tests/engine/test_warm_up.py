@@ -79,3 +79,18 @@ def test_a_failing_warm_up_does_not_fail_the_render(tmp_path):
         _threads_done()
     assert STARTED == ["broken"]
     assert str(tmp_path / "o2.exr") in result.written
+
+
+def test_an_up_to_date_render_warms_nothing_up(tmp_path):
+    cache = str(tmp_path / "cache")
+    with registered(WarmGain):
+        g = simple_graph(str(tmp_path / "o.exr"))
+        g.add("warm", "test_warm_gain", inputs={"image": "gain"})
+        g.add("out2", "write", inputs={"image": "warm"}, path=str(tmp_path / "o2.exr"))
+        g.render(disk_cache=cache)
+        _threads_done()
+        STARTED.clear()
+        execute._WARM_UPS.discard(_warm)
+        again = g.render(disk_cache=cache)
+        _threads_done()
+    assert sorted(again.up_to_date) == ["out", "out2"] and STARTED == []

@@ -22,7 +22,7 @@ def _block_sums(px, out, scratch, scale):
         out[2 * n + 1] = total
 
 
-@pytest.mark.parametrize("n_px", [1, BLOCK + 7, 2 * MIN_PIXELS_PER_THREAD + 3 * BLOCK + 5])
+@pytest.mark.parametrize("n_px", [1, BLOCK + 7, 3 * MIN_PIXELS_PER_THREAD + 3 * BLOCK + 5])
 def test_threads_split_whole_blocks(n_px):
     px = np.random.default_rng(n_px).random(3 * n_px, dtype=np.float32)
     budget = get_threads()
@@ -87,3 +87,20 @@ def test_warm_up_loads_a_modules_cached_kernels_before_any_call(order):
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[-1] == "1"
+
+
+def test_a_budget_below_the_cores_holds_in_a_thread_that_never_set_it():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import threading\n"
+            "from trinodes.method import _kernels, distance\n"
+            "t = threading.Thread(target=_kernels.warm_up, args=(distance,)); t.start(); t.join()\n"
+            "import numba\n"
+            "print(numba.get_num_threads())\n")
+    env = dict(os.environ, TRINODES_THREADS="1")
+    env.pop("NUMBA_NUM_THREADS", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == ["1"]

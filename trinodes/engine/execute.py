@@ -158,7 +158,6 @@ class Executor:
     def run(self, targets=None) -> RenderResult:
         plan = self.plan
         order = plan.order(targets)
-        start_warm_ups(plan.run(name).cls for name in order)
         keys = self.keys(order)
         skipped = []
         if self.disk is not None and targets is None:
@@ -168,6 +167,9 @@ class Executor:
                 order = plan.order([n for n in sinks if n not in skipped]) \
                     if len(skipped) < len(sinks) else []
                 keys = {n: keys[n] for n in order}
+        # only for what will be computed: an up-to-date render, or one served from the memory
+        # cache, must not load numba (and then wait for it at exit)
+        start_warm_ups(plan.run(n).cls for n in order if keys[n] not in self.cache)
         result = self.result = RenderResult(keys=keys, written=plan.written,
                                             warnings=list(self.color.notes))
         result.up_to_date = skipped

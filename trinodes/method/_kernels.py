@@ -23,13 +23,14 @@ from __future__ import annotations
 import inspect
 import math
 import os
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from trinodes.progress import compiling_notice
-from trinodes.threads import get_threads
+from trinodes.threads import cpu_count, get_threads
 
 __all__ = ["njit", "prange", "LazyKernel", "load_numba_kernels", "warm_up", "num_threads", "as_pixels",
            "frame_consts", "const_tuple", "n_chunks", "block_kernel", "fast_atan2", "fast_sincos",
@@ -130,11 +131,19 @@ def _enter_thread() -> None:
     _THREAD.ready = True
 
 
+# Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a spinning
+# pool makes every small parallel kernel wait for a descheduled thread (the fit of a 451x300
+# photo took 0.6 s instead of 0.05 s under a load of 6). Set here, on the importing thread: numba
+# may be imported by the warm-up thread while another thread reads the environment.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# numba's thread count is per thread, and a thread that never sets it (one calling a kernel that
+# numba loaded in another thread) uses the pool's size: a budget below the core count
+# ($TRINODES_THREADS) is made the pool's size, unless the user set NUMBA_NUM_THREADS
+if "numba" not in sys.modules and get_threads() < cpu_count():
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(get_threads()))
+
+
 def _import_numba():
-    # Idle OpenMP threads sleep instead of spinning: on a machine shared with other jobs a
-    # spinning pool makes every small parallel kernel wait for a descheduled thread (the fit
-    # of a 451x300 photo took 0.6 s instead of 0.05 s under a load of 6).
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import numba  # start-up heavy (about a second): only once a kernel runs, or warm_up
 
     return numba
@@ -158,6 +167,7 @@ def warm_up(*modules) -> None:
     True
     """
     _import_numba()
+    # numba's internals, imported here only: numba itself loads lazily (see _import_numba)
     from numba.core.compiler_lock import global_compiler_lock
     from numba.core.registry import cpu_target
     from numba.np.ufunc.parallel import _launch_threads
@@ -172,7 +182,7 @@ def warm_up(*modules) -> None:
     if not modules:
         return
     load_numba_kernels()
-    from numba.core.dispatcher import Dispatcher
+    from numba.core.dispatcher import Dispatcher  # numba's internals, as above
 
     for module in modules:
         for value in list(vars(module).values()):
@@ -204,6 +214,12 @@ def njit(fn=None, **options):
     def wrap(py_func):
         with _LOCK:
             if _NUMBA is not None:
+                # a stand-in made just before numba loaded (in another thread) and bound to its
+                # name only after the load replaced the others: numba must see the dispatcher
+                ns = py_func.__globals__
+                for name, value in list(ns.items()):
+                    if isinstance(value, LazyKernel) and value.dispatcher is not None:
+                        ns[name] = value.dispatcher
                 return _NUMBA.njit(**options)(py_func)
             lazy = LazyKernel(py_func, options)
             _LAZY.append(lazy)
