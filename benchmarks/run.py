@@ -468,26 +468,21 @@ def scale_graph(src, dst):
     return g
 
 
-def noisy_frame(width, height, seed):
-    """Smooth sinusoidal colour fields times ``1 + 0.05 N(0, 1)`` per channel, clipped to [0, 1]."""
-    rng = np.random.default_rng(seed)
-    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
-    y /= height
-    x /= width
-    out = np.empty((height, width, 3), np.float32)
-    for c in range(3):
-        fx, fy, ph = rng.uniform(0.5, 3.0), rng.uniform(0.5, 3.0), rng.uniform(0, 2 * np.pi)
-        out[..., c] = 0.5 + 0.4 * (np.sin(2 * np.pi * (fx * x + fy * y) + ph)
-                                   * np.cos(2 * np.pi * fy * x - ph))
-    out *= 1.0 + 0.05 * rng.standard_normal((height, width, 3), dtype=np.float32)
-    return np.clip(out, 0.0, 1.0, out=out)
-
-
 def _hue_error(a, b):
     return float(np.abs((np.degrees(a.angles() - b.angles()) + 180.0) % 360.0 - 180.0).max())
 
 
+def tests_on_path() -> None:
+    """Make the synthetic scenes that live with the tests importable (for the targets using them)."""
+    folder = os.path.join(ROOT, "tests")
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+
+
 def target_7(ctx):
+    tests_on_path()
+    from synthetic import noisy_frame
+
     from trinodes.method.fit import fit_structure
     from trinodes.threads import set_threads
 
@@ -745,8 +740,7 @@ def target_12(ctx):
 
 
 def target_13(ctx):
-    # the synthetic two-light scene lives with the tests (function level: only this target)
-    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    tests_on_path()
     from lights_scenes import render_lit_spheres
 
     from trinodes.method.fit import fit_structure

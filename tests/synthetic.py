@@ -5,7 +5,8 @@ Synthetic scenes for tests
 Shaded spheres in linear RGB whose true triangular structure is known (METHOD.md, "Synthetic scenes
 for tests"; the paper's Figure 2).
 
-Public API: :func:`render_spheres`, :class:`Spheres`, :func:`srgb_to_linear`.
+Public API: :func:`render_spheres`, :class:`Spheres`, :func:`srgb_to_linear`,
+:func:`noisy_frame` (noisy content: the fit's benchmark and tests).
 
 Under a uniform light ``c_l``, a sphere of diffuse colour ``c_d`` and specular colour ``c_s`` is
 rendered with Blinn-Phong shading as ``c = c_l * (alpha c_d + beta c_s)`` with
@@ -20,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["render_spheres", "Spheres", "srgb_to_linear"]
+__all__ = ["render_spheres", "Spheres", "srgb_to_linear", "noisy_frame"]
 
 
 class Spheres(NamedTuple):
@@ -132,3 +133,18 @@ def render_spheres(diffuse_colors, light=(1.0, 1.0, 1.0), specular=(1.0, 1.0, 1.
     white = cl * (np.ones(3) if specular is None else cs[0])
     out = Spheres(image.astype(np.float32), cd * cl, white)
     return (*out, labels) if return_labels else out
+
+
+def noisy_frame(width, height, seed):
+    """Smooth sinusoidal colour fields times ``1 + 0.05 N(0, 1)`` per channel, clipped to [0, 1]."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
+    y /= height
+    x /= width
+    out = np.empty((height, width, 3), np.float32)
+    for c in range(3):
+        fx, fy, ph = rng.uniform(0.5, 3.0), rng.uniform(0.5, 3.0), rng.uniform(0, 2 * np.pi)
+        out[..., c] = 0.5 + 0.4 * (np.sin(2 * np.pi * (fx * x + fy * y) + ph)
+                                   * np.cos(2 * np.pi * fy * x - ph))
+    out *= 1.0 + 0.05 * rng.standard_normal((height, width, 3), dtype=np.float32)
+    return np.clip(out, 0.0, 1.0, out=out)

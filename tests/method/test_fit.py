@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from synthetic import render_spheres
+from synthetic import noisy_frame, render_spheres
 
 import trinodes.method.fit as fit_module
 from trinodes.errors import StructureError
@@ -440,21 +440,6 @@ def test_a_detected_cycle_is_damped_and_runs_to_the_limit(monkeypatch):
 
 
 # ---- the binned fit on noisy content: cells split into pixels near the boundaries -------------
-
-
-def noisy_frame(width, height, seed):
-    """Smooth colour fields times ``1 + 0.05 N(0, 1)`` per channel (benchmarks/run.py)."""
-    rng = np.random.default_rng(seed)
-    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
-    y /= height
-    x /= width
-    out = np.empty((height, width, 3), np.float32)
-    for c in range(3):
-        fx, fy, ph = rng.uniform(0.5, 3.0), rng.uniform(0.5, 3.0), rng.uniform(0, 2 * np.pi)
-        out[..., c] = 0.5 + 0.4 * (np.sin(2 * np.pi * (fx * x + fy * y) + ph)
-                                   * np.cos(2 * np.pi * fy * x - ph))
-    out *= 1.0 + 0.05 * rng.standard_normal((height, width, 3), dtype=np.float32)
-    return np.clip(out, 0.0, 1.0, out=out)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

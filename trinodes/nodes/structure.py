@@ -10,7 +10,8 @@ is tagged with the working space. Alpha and extra channels pass through unchange
 pixels with a NaN or infinite colour value (bit for bit; the method runs on the finite ones).
 
 Public API (ops): ``fit_structure``, ``read_structure``, ``write_structure``, ``edit_structure``,
-``recolor``, ``structural_filter``, ``gamut_reproject``.
+``recolor``, ``structural_filter``, ``gamut_reproject``; :class:`FitPool` (colours pooled over strips or
+frames for one fit: streaming and the shot modes).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ from .kinds import STRUCTURE
 
 __all__ = ["FitStructure", "ReadStructure", "WriteStructure", "EditStructure", "Recolor",
            "StructuralFilter", "GamutReproject", "linear_rgb", "check_structure_space",
-           "SHOT_MODES", "mode_issues"]
+           "SHOT_MODES", "mode_issues", "FitPool"]
 
 #: ``fit_structure``'s shot modes besides ``single``, mode name -> what the mode does
 #: (``issues``, ``key_extra``, ``structure``). They render the node's upstream at other frames,
@@ -296,26 +297,45 @@ class _ShotModeAccumulator:
         return {"structure": SHOT_MODES[self.p.mode].structure(self.node, self.p, self.ctx)}
 
 
-class _HistogramAccumulator:
-    """Streaming fit: the strips pooled in one colour histogram, then one fit on its cells
-    (see :class:`~trinodes.method.histogram.PooledHistogram`)."""
+class FitPool:
+    """The colours of several images (strips of one image, frames of a shot) pooled in one colour
+    histogram (see :class:`~trinodes.method.histogram.PooledHistogram`), then one fit on them with
+    the fit node's parameters ``p``."""
 
-    def __init__(self, node, inputs, p, ctx):
+    def __init__(self, node, p, ctx):
         from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
 
-        self.node, self.mask, self.p, self.ctx = node, inputs.get("weights"), p, ctx
+        self.node, self.p, self.ctx = node, p, ctx
         self.pool = PooledHistogram(p.black, p.white, p.min_chroma,
-                                     None if p.bins == "auto" else p.bins, binned=p.binned)
+                                    None if p.bins == "auto" else p.bins, binned=p.binned)
+
+    @property
+    def empty(self) -> bool:
+        return self.pool.empty
+
+    def add(self, image, mask=None, rows=None) -> None:
+        """Pool ``image``'s colours, weighted by rows ``rows`` of ``mask`` (all of it by default)
+        and its alpha."""
+        self.pool.add(linear_rgb(image, self.ctx), self.node._weights(image, mask, self.ctx, rows))
+
+    def fit(self) -> Structure:
+        points, weights, min_chroma = self.pool.cloud()
+        return self.node._finish(self.node._fit(points, weights, self.p, self.ctx, min_chroma),
+                                 self.ctx)
+
+
+class _HistogramAccumulator:
+    """Streaming fit: the strips pooled (:class:`FitPool`), then one fit on their cells."""
+
+    def __init__(self, node, inputs, p, ctx):
+        self.mask, self.pool = inputs.get("weights"), FitPool(node, p, ctx)
 
     def add(self, strip, row):
         rows = slice(row, row + strip.size[1]) if self.mask is not None else None
-        weights = self.node._weights(strip, self.mask, self.ctx, rows)
-        self.pool.add(linear_rgb(strip, self.ctx), weights)
+        self.pool.add(strip, self.mask, rows)
 
     def finish(self):
-        points, weights, min_chroma = self.pool.cloud()
-        structure = self.node._fit(points, weights, self.p, self.ctx, min_chroma)
-        return {"structure": self.node._finish(structure, self.ctx)}
+        return {"structure": self.pool.fit()}
 
 
 @register

@@ -38,7 +38,7 @@ from ..errors import Issue, StructureError, TrinodesError
 from ..files import file_identity
 from ..frames import frame_path, has_frame_pattern, parse_frames
 from ..method.structure import Structure
-from ..nodes.structure import SHOT_MODES, linear_rgb, mode_issues
+from ..nodes.structure import SHOT_MODES, FitPool, mode_issues
 from .substitute import frame_graph
 
 __all__ = ["MODES", "HeldMode", "TrackMode", "mode_issues", "upstream_values", "upstream_keys",
@@ -88,32 +88,9 @@ def upstream_values(graph, name, frame, color) -> tuple:
     return values, result.warnings
 
 
-class _Pool:
-    """Colour histograms of several images, merged; or, unbinned, their pixels."""
-
-    def __init__(self, node, p, ctx):
-        from ..method.histogram import PooledHistogram  # kernel module: loaded when first used
-
-        self.node, self.p, self.ctx = node, p, ctx
-        self.pool = PooledHistogram(p.black, p.white, p.min_chroma,
-                                     None if p.bins == "auto" else p.bins,
-                                     binned=p.binned)
-
-    def add(self, image, mask) -> None:
-        weights = self.node._weights(image, mask, self.ctx)
-        self.pool.add(linear_rgb(image, self.ctx), weights)
-
-    def fit(self):
-        if self.pool.empty:
-            raise StructureError("reference_frames: no frame to fit")
-        points, weights, min_chroma = self.pool.cloud()
-        return self.node._finish(self.node._fit(points, weights, self.p, self.ctx, min_chroma),
-                                 self.ctx)
-
-
 def pool_fit(node, p, ctx, frames):
     """Fit one structure on the pooled colours of node ``ctx.node``'s inputs at ``frames``."""
-    pool = _Pool(node, p, ctx)
+    pool = FitPool(node, p, ctx)
     for frame in frames:
         try:
             values, warnings = upstream_values(ctx.graph, ctx.node, frame, ctx.color)
@@ -121,6 +98,8 @@ def pool_fit(node, p, ctx, frames):
             raise StructureError(f"reference_frames: frame {frame}: {exc}") from exc
         ctx.warnings.extend(w for w in warnings if w not in ctx.warnings)
         pool.add(values["image"], values.get("weights"))
+    if pool.empty:
+        raise StructureError("reference_frames: no frame to fit")
     return pool.fit()
 
 
