@@ -297,8 +297,9 @@ _ROUND = F32(12582912.0)  # 1.5 * 2**23: (x + _ROUND) - _ROUND rounds a float32 
 #: Kernel options: FMA contraction only (no fast-math: NaN and signed zeros keep their meaning),
 #: IEEE division (no ZeroDivisionError checks), compiled once per machine (on-disk cache).
 JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy")
-#: Options of the float64 kernels whose sums must round as written (no FMA contraction).
-JIT_EXACT = dict(cache=True, fastmath=False)
+#: Options of the float64 kernels whose sums must round as written (no FMA contraction; IEEE
+#: division too).
+JIT_EXACT = dict(cache=True, fastmath=False, error_model="numpy")
 
 
 @njit(inline="always", **JIT)

@@ -68,6 +68,9 @@ _ASSIGN_CHUNKS = 64
 #: the axis: the structure kernels take ``x = y = 0`` for it, so a grey is exactly on every
 #: triangle (an exact tie, index 0) whatever way its rounding error points.
 _AXIS_SNAP = (8.0 * 2.0 ** -53) ** 2
+
+#: A triangle whose distance bound exceeds the best ``d^2`` so far by more than rounding is skipped.
+_SKIP_ABOVE = 1.0 + 1e-12
 _ASSIGN_CHUNK_MIN = 1024
 
 
@@ -225,19 +228,29 @@ def _nearest_one(points, n, fp, tp):
     rr = x * x + y * y
     if rr <= _AXIS_SNAP * (rr + h * h):  # on the axis to float64 precision
         x = y = rr = 0.0
-    best, bi, bqx, bqh = np.inf, 0, 0.0, 0.0
-    for i in range(tp.shape[0]):
+    k = tp.shape[0]
+    first, most = 0, -np.inf   # the triangle nearest in angle first: the others' bounds skip them
+    for i in range(k):
+        xr = x * tp[i, 0] + y * tp[i, 1]
+        if xr > most:
+            first, most = i, xr
+    best, bi, bqx, bqh = np.inf, k, 0.0, 0.0
+    for j in range(k):
+        i = first if j == 0 else (j - 1 if j - 1 < first else j)
         xr = x * tp[i, 0] + y * tp[i, 1]
         z = y * tp[i, 0] - x * tp[i, 1]
         bound = z * z + xr * xr if xr < 0.0 else z * z
-        if bound >= best:  # d^2 >= bound (to rounding where d^2 is canonical: then a skipped
-            continue       # triangle is at most a rounding-level tie, never an exact one)
+        # d^2 >= bound (to rounding where d^2 is canonical): skip a triangle clearly farther, or
+        # as far but of a higher index (ties go to the lowest index, so an exact tie is never
+        # skipped for a higher one)
+        if bound > best * _SKIP_ABOVE or (bound >= best and i > bi):
+            continue
         qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
         dh2 = (h - qh) ** 2
         dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
-        if dd < best:  # strict: ties go to the lowest index
+        if dd < best or (dd == best and i < bi):   # ties go to the lowest index
             best, bi, bqx, bqh = dd, i, qx, qh
-    return bi, best, bqx, bqh
+    return (0 if bi == k else bi), best, bqx, bqh   # (none: a non-finite point)
 
 
 @njit(parallel=True, **_JIT)
@@ -254,9 +267,41 @@ def _nearest_kernel(points, fp, tp, idx_out, d_out, p_out, want_point):
                                + qx * (tp[i, 0] * fp[3 + j] + tp[i, 1] * fp[6 + j]))
 
 
+@njit(inline="always", **_JIT)
+def _nearest_two(points, n, fp, tp, slack):
+    """``(index, d^2)`` of point ``n``'s nearest triangle (as :func:`_nearest_one`, except where
+    two distances tie to rounding) and its angular margin: ``(d_2 - d_1 - slack) / rho``, where
+    ``d_2`` is the distance to the next triangle and ``rho`` the point's distance to the axis
+    (0 where ``d_2 - d_1 <= slack``, ``inf`` on the axis or with one triangle)."""
+    x, y, h = point_coords(points, n, fp)
+    L = fp[12]
+    rr = x * x + y * y
+    if rr <= _AXIS_SNAP * (rr + h * h):
+        x = y = rr = 0.0
+    best, second, bi = np.inf, np.inf, 0
+    for i in range(tp.shape[0]):
+        xr = x * tp[i, 0] + y * tp[i, 1]
+        z = y * tp[i, 0] - x * tp[i, 1]
+        bound = z * z + xr * xr if xr < 0.0 else z * z
+        if bound >= second:
+            continue
+        qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
+        dh2 = (h - qh) ** 2
+        dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
+        if dd < best:
+            best, second, bi = dd, best, i
+        elif dd < second:
+            second = dd
+    margin = np.sqrt(second) - np.sqrt(best) - slack
+    if not margin > 0.0:
+        return bi, best, 0.0
+    return bi, best, margin / np.sqrt(rr) if rr > 0.0 else np.inf
+
+
 @njit(parallel=True, **_JIT)
-def _assign_kernel(points, weights, fp, tp, nchunks, labels):
-    """Nearest triangle of every point, with per-triangle weighted sums per chunk."""
+def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack):
+    """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), with
+    per-triangle weighted sums per chunk."""
     n_pts, k = points.shape[0], tp.shape[0]
     # per chunk and triangle: sum w*c (3), sum w, sum w*d; rows of 8 doubles (a cache line)
     # plus a spare row per chunk, so that two threads never write to one cache line
@@ -264,7 +309,10 @@ def _assign_kernel(points, weights, fp, tp, nchunks, labels):
     step = (n_pts + nchunks - 1) // nchunks
     for c in prange(nchunks):
         for n in range(c * step, min(n_pts, (c + 1) * step)):
-            i, dd, _, _ = _nearest_one(points, n, fp, tp)
+            if slack >= 0.0:
+                i, dd, margins[n] = _nearest_two(points, n, fp, tp, slack)
+            else:
+                i, dd, _, _ = _nearest_one(points, n, fp, tp)
             labels[n] = i
             w = float(weights[n])
             sums[c, i, 0] += w * float(points[n, 0])
@@ -462,7 +510,7 @@ def assign_chunks(n: int) -> int:
     return max(1, min(_ASSIGN_CHUNKS, -(-n // _ASSIGN_CHUNK_MIN)))
 
 
-def assign_accumulate(points, weights, black, white, vertices):
+def assign_accumulate(points, weights, black, white, vertices, slack=None):
     """Nearest-triangle labels and per-triangle weighted sums in one pass (used by the fit).
 
     Parameters
@@ -472,6 +520,14 @@ def assign_accumulate(points, weights, black, white, vertices):
     weights : ndarray, shape (N,)
     black, white, vertices
         The structure.
+    slack : float, optional
+        Also return each point's *angular margin*, ``(d_2 - d_1 - slack) / rho``: how much
+        nearer its nearest triangle is than the next (``d_2``), less ``slack``, over the point's
+        distance ``rho`` to the axis; 0 where that is not positive, ``inf`` on the axis or with
+        one triangle. Turning a triangle by ``D`` radians about the axis changes a point's
+        distance to it by at most ``rho D``, so a point keeps its nearest triangle while no
+        vertex turns by half its angular margin. Where ``d_2 - d_1 <= slack`` the label may
+        differ from that of ``slack=None``; elsewhere it is the same.
 
     Returns
     -------
@@ -482,6 +538,8 @@ def assign_accumulate(points, weights, black, white, vertices):
         ``sum w``.
     wsum_d : ndarray, shape (k,)
         ``sum w d``.
+    margin : ndarray, shape (N,)
+        Only with ``slack``.
 
     The sums are bitwise reproducible: the points are split into :func:`assign_chunks` ``(N)``
     chunks (independent of the thread count), each summed in point order, and the chunks are
@@ -500,9 +558,13 @@ def assign_accumulate(points, weights, black, white, vertices):
     labels = np.empty(n, dtype=np.int32)
     nchunks = assign_chunks(n)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
-    per_chunk = _assign_kernel(pts, weights, fp, tp, nchunks, labels)
+    margin = np.empty(1 if slack is None else n)
+    per_chunk = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
+                               -1.0 if slack is None else float(slack))
     sums = per_chunk[0].copy()
     for c in range(1, nchunks):  # a fixed order (numpy's own reduction order is not specified)
         sums += per_chunk[c]
     sums = sums[:-1]
+    if slack is not None:
+        return labels, sums[:, :3], sums[:, 3], sums[:, 4], margin
     return labels, sums[:, :3], sums[:, 3], sums[:, 4]

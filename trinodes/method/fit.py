@@ -78,7 +78,7 @@ import math
 import numpy as np
 
 from trinodes.errors import StructureError
-from trinodes.method.distance import assign_accumulate, triangle_distances
+from trinodes.method.distance import assign_accumulate
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method.histogram import (
     DEFAULT_BINS,
@@ -115,9 +115,9 @@ _EXTENT_TOL = 1e-4  # relative to L
 _SPLIT_ALWAYS_PIXELS = 1 << 16  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
-_SPLIT_AHEAD_DEG = 1.0  # the pixels of cells a boundary comes near within this turn: sorted early
+_SPLIT_AHEAD_DEG = 4.0  # the pixels of cells a boundary comes near within this turn: sorted early
 _CORNER_SLACK = 1e-5  # relative to L: more than the float32 rounding of the corners' distances
-_CORNER_RECHECK = 0.5  # corners re-assigned at most (share) before their margins are renewed
+_CORNER_RENEW = 0.5  # corners assigned again at most (share) before their reference is renewed
 
 
 # --------------------------------------------------------------------------------------------
@@ -411,83 +411,39 @@ def _reseed_merged(state, hist, fit):
 
 
 class _Refined:
-    """The binned fit's cloud at given vertices: the histogram's cells, those a boundary may cross
-    replaced by their pixels (see the module docstring, "Pipeline").
+    """The binned fit's cloud at given vertices: the histogram's cells, those a boundary may
+    cross replaced by their pixels (see the module docstring, "Pipeline").
 
-    A cell is *ambiguous* at some vertices when the nearest triangles of its eight corners are
-    not all one. :meth:`cloud_at` gives the cells not ambiguous there (all of them while the
-    vertices move by more than ``_SPLIT_START_DEG``), then the pixels of those that are (unless
-    they hold more than ``_SPLIT_MAX_PIXELS``) and the pixels outside the grid's range, in a
-    fixed order: the order in which they were first needed, cell by cell, then pixel order.
-    Pixels are fetched from the image once, when first needed.
+    While the vertices move by more than ``_SPLIT_START_DEG`` the cloud is the cells. At an
+    iterate that moves less, a cell is *split* when it is ambiguous (the nearest triangles of its
+    eight corners are not all one), unless it holds more than ``_SPLIT_MAX_PIXELS``: its pixels
+    stand for it, as do the pixels outside the grid's range. The cloud is the cells not split,
+    then the pixels of those split, in a fixed order: pixels are fetched from the image once,
+    when first needed, and kept after the cells in grow-only buffers, in the order they were
+    first needed (cell by cell, pixel order within a cell).
+
+    The corners' nearest triangles are kept up to date, not recomputed: only the angles change
+    within an angular fit, and turning a triangle by ``D`` about the axis changes the distance
+    to it of a colour at radius ``rho`` by at most ``rho D``. So a corner whose nearest
+    triangle was nearer than the next by more than ``2 rho D`` (its *angular margin* at some
+    reference angles is more than ``2 D``) keeps it while no vertex turned by ``D`` from them;
+    only the others are assigned again (the reference is renewed when they are more than
+    ``_CORNER_RENEW`` of the corners).
     """
 
     def __init__(self, binned):
         self.binned = binned
-        n = binned.cells.points.shape[0]
-        self.fetched = np.zeros(n, bool)
-        # the fetched pixels (cell by cell) and the cell (row of binned.cells) of each, -1: outside
-        self.pixels = self.owner = None
-        self.cloud, self._split, self.coarse = binned.cells, None, True
+        cells = binned.cells
+        n = self._n = cells.points.shape[0]
         self.splittable = binned.counts <= _SPLIT_MAX_PIXELS
-        self._corners = self._margins = None
-
-    def _ambiguous(self, frame, state):
-        """Cells (of :attr:`binned`) whose corners do not all share a nearest triangle."""
-        if self._corners is None:
-            points, at = self.binned.corners()
-            self._corners = points, np.ascontiguousarray(at.T)
-        points, at = self._corners
-        labels = self._corner_labels(frame, frame.from_cylindrical(state.theta, state.r, state.h))
-        first = labels[at[0]]
-        out = np.zeros(at.shape[1], bool)
-        for corner in at[1:]:
-            out |= labels[corner] != first
-        return out
-
-    def _corner_labels(self, frame, verts):
-        """Nearest triangle of every corner at the vertices ``verts``. A triangle moves by no
-        more than its vertex, so a corner whose two nearest triangles were more than ``2 D``
-        apart at the vertices of :attr:`_margins` keeps its triangle while no vertex moved by
-        ``D`` from them; only the others are assigned again (the margins are renewed when they
-        are more than ``_CORNER_RECHECK`` of the corners)."""
-        points = self._corners[0]
-        if self._margins is not None:
-            ref, labels, margin = self._margins
-            moved = float(np.sqrt(np.max(np.sum((verts - ref) ** 2, axis=1))))
-            again = np.flatnonzero(margin <= 2.0 * moved + _CORNER_SLACK * frame.L)
-            if again.shape[0] <= _CORNER_RECHECK * points.shape[0]:
-                labels = labels.copy()
-                labels[again] = assign_accumulate(points[again], np.zeros(again.shape[0]),
-                                                  frame.black, frame.white, verts)[0]
-                return labels
-        d = triangle_distances(points, frame.black, frame.white, verts)
-        labels = np.argmin(d, axis=0).astype(np.int32)
-        nearest, second = np.full((2, points.shape[0]), np.inf)
-        for row in d:   # (k is small; np.partition along the short axis is slow)
-            second = np.minimum(second, np.maximum(nearest, row))
-            nearest = np.minimum(nearest, row)
-        margin = second - nearest
-        self._margins = verts, labels, margin
-        again = np.flatnonzero(margin <= _CORNER_SLACK * frame.L)   # near ties: as assigned
-        labels[again] = assign_accumulate(points[again], np.zeros(again.shape[0]), frame.black,
-                                          frame.white, verts)[0]
-        return labels
-
-    def _fetch(self, frame, cells, outside):
-        # cells a boundary comes near while the vertices turn by _SPLIT_AHEAD_DEG: sorted now
-        at = self._corners[1]
-        ref, _, margin = self._margins
-        _, r, _ = frame.to_cylindrical(ref)
-        near = margin[at] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG) * r.max()
-        ahead = np.any(near, axis=0) & self.splittable
-        pixels, owner = self.binned.pixels(cells, outside, ahead)
-        if self.pixels is not None:
-            pixels = Cloud(np.concatenate([self.pixels.points, pixels.points]),
-                           np.concatenate([self.pixels.weights, pixels.weights]))
-            owner = np.concatenate([self.owner, owner])
-        self.pixels, self.owner = pixels, owner
-        self.fetched |= cells
+        self.cloud, self.coarse = cells, True
+        self._corners = None      # the cells' distinct corners and the rows of each cell's eight
+        self._corner_ref = None   # (theta, r, h, labels, angular margins) of the corners
+        self._fetched, self._outside = np.zeros(n, bool), False
+        # the cells, then the fetched pixels (grow-only buffers), with their cell (n: outside)
+        self._points, self._weights = cells.points, cells.weights
+        self._cell = np.arange(n)
+        self._split = None   # the cells split (and, last, the pixels outside the grid: taken)
 
     def cloud_at(self, frame, state, move):
         """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`), after
@@ -496,23 +452,80 @@ class _Refined:
         if self.coarse:
             self.cloud, self._split = self.binned.cells, None
             return self.cloud
-        split = self._ambiguous(frame, state) & self.splittable
-        outside = self.pixels is None and self.binned.has_outside
-        missing = split & ~self.fetched
-        if missing.any() or outside:
-            self._fetch(frame, missing, outside)
-        elif self._split is not None and np.array_equal(split, self._split):
-            return self.cloud
-        self._split = split
-        cells = self.binned.cells
-        whole = np.flatnonzero(~split)
-        points, weights = [cells.points[whole]], [cells.weights[whole]]
-        if self.pixels is not None:
-            take = np.flatnonzero(np.append(split, True)[self.owner])   # (owner -1: outside)
-            points.append(self.pixels.points[take])
-            weights.append(self.pixels.weights[take])
-        self.cloud = Cloud(np.concatenate(points), np.concatenate(weights))
+        split = self._split_at(frame, state)
+        if self._split is None or not np.array_equal(split, self._split):
+            self._split = split
+            n, cell = self._n, self._cell
+            take = np.concatenate([np.flatnonzero(~split[:n]),
+                                   n + np.flatnonzero(split[cell[n:]])])
+            # (np.take: several times faster than indexing for rows of a 2-D array)
+            self.cloud = Cloud(np.take(self._points, take, axis=0), self._weights[take])
         return self.cloud
+
+    def _split_at(self, frame, state):
+        """The ambiguous (splittable) cells at the vertices of ``state``, and True (the pixels
+        outside the grid); fetch the pixels of those split for the first time."""
+        labels = self._corner_labels(frame, state)
+        at = self._corners[1]
+        first = labels[at[0]]
+        split = np.zeros(self._n + 1, bool)
+        ambiguous = split[:self._n]
+        for corner in at[1:]:
+            ambiguous |= labels[corner] != first
+        ambiguous &= self.splittable
+        split[self._n] = True
+        missing = ambiguous & ~self._fetched
+        outside = not self._outside and self.binned.has_outside
+        if missing.any() or outside:
+            ahead = None
+            if self.binned.unsorted(missing, outside):   # sort the pixels of cells near a tie too
+                near = self._corner_ref[4][at] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG)
+                ahead = np.any(near, axis=0) & self.splittable
+            self._fetch(missing, outside, ahead)
+        return split
+
+    def _corner_labels(self, frame, state):
+        """Nearest triangle of every corner at the vertices of ``state``."""
+        verts = frame.from_cylindrical(state.theta, state.r, state.h)
+        if self._corners is None:
+            points, at = self.binned.corners()
+            self._corners = points, np.ascontiguousarray(at.T)
+        points = self._corners[0]
+        ref = self._corner_ref
+        if ref is not None and np.array_equal(ref[1], state.r) and np.array_equal(ref[2], state.h):
+            turn = float(np.max(np.abs(_wrap(state.theta - ref[0]))))
+            again = np.flatnonzero(ref[4] <= 2.0 * turn)
+            if again.shape[0] <= _CORNER_RENEW * points.shape[0]:
+                labels = ref[3].copy()
+                labels[again] = assign_accumulate(np.take(points, again, axis=0),
+                                                  np.ones(again.shape[0]), frame.black,
+                                                  frame.white, verts)[0]
+                return labels
+        labels, _, _, _, margins = assign_accumulate(points, np.ones(points.shape[0]), frame.black,
+                                                     frame.white, verts, _CORNER_SLACK * frame.L)
+        self._corner_ref = state.theta.copy(), state.r.copy(), state.h.copy(), labels, margins
+        again = np.flatnonzero(margins <= 0.0)   # near ties: as assigned without margins
+        labels = labels.copy()
+        labels[again] = assign_accumulate(np.take(points, again, axis=0), np.ones(again.shape[0]),
+                                          frame.black, frame.white, verts)[0]
+        return labels
+
+    def _fetch(self, cells, outside, ahead):
+        """Fetch the pixels of the cells ``cells`` (a boolean per cell) and, if ``outside``,
+        those outside the grid."""
+        pixels, owner = self.binned.pixels(cells, outside, ahead)
+        size, more = self._cell.shape[0], owner.shape[0]
+        if size + more > self._points.shape[0]:   # grow by doubling
+            grow = max(2 * self._points.shape[0], size + more)
+            points = np.empty((grow, 3), np.float32)
+            weights = np.empty(grow)
+            points[:size], weights[:size] = self._points[:size], self._weights[:size]
+            self._points, self._weights = points, weights
+        self._points[size:size + more] = pixels.points
+        self._weights[size:size + more] = pixels.weights
+        self._cell = np.concatenate([self._cell, np.where(owner >= 0, owner, self._n)])
+        self._fetched |= cells
+        self._outside = self._outside or outside
 
 
 # --------------------------------------------------------------------------------------------

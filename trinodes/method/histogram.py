@@ -412,6 +412,16 @@ class Binned:
         return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
                      sums[:, 3].copy())
 
+    def _rows(self, split, outside):
+        rows = np.flatnonzero(split)
+        return np.append(rows, self.index.shape[0]) if outside else rows  # last: outside the grid
+
+    def unsorted(self, split, outside):
+        """Whether :meth:`pixels` of these cells (and, if ``outside``, of the pixels outside the
+        grid) would sort pixels by cell first."""
+        rows = self._rows(split, outside)
+        return self._order is None or bool(np.any(self._order[1][rows] < 0))
+
     def pixels(self, split, outside, ahead=None):
         """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
         if ``outside``, those outside the grid: a :class:`Cloud` (cell by cell, in pixel order
@@ -420,9 +430,7 @@ class Binned:
         The pixels are sorted by cell (one pass over the cells of the pixels) for the cells
         asked for the first time, and, ahead of later calls, for the cells ``ahead`` (a boolean
         per cell) not sorted yet."""
-        rows = np.flatnonzero(split)
-        if outside:
-            rows = np.append(rows, self.index.shape[0])   # the last row: outside the grid
+        rows = self._rows(split, outside)
         if self._order is None:
             n = self.index.shape[0] + 1
             self._order = [np.zeros(0, np.int32), np.full(n, -1, np.int64), np.zeros(n, np.int64)]
@@ -435,13 +443,14 @@ class Binned:
         idx = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
         pick = order[idx]
         px2, mask32, has_mask, fp, inv_rmin = self._args
-        points = np.ascontiguousarray(px2[pick])
+        points = np.take(px2, pick, axis=0)   # (several times faster than px2[pick])
         weights = np.empty(pick.shape[0])
         _weights_kernel(points, mask32[pick] if has_mask else mask32, has_mask, fp, inv_rmin,
                         weights)
         owner = np.repeat(np.where(rows < self.index.shape[0], rows, -1), count)
         keep = weights > 0   # (where the float32 weight of the cells and the float64 disagree)
-        return Cloud(points[keep], weights[keep]), owner[keep]
+        keep = np.flatnonzero(keep)
+        return Cloud(np.take(points, keep, axis=0), weights[keep]), owner[keep]
 
     def _sort(self, rows):
         """Sort the pixels of the cells ``rows`` (rows of :attr:`cells`; the last: outside the
