@@ -327,3 +327,22 @@ def test_a_colour_keeps_its_triangle_while_no_vertex_turns_by_half_its_margin():
         assert keep.sum() > 0.5 * len(pts)
         np.testing.assert_array_equal(now[keep], labels[keep])
         assert np.any(now != labels)   # (some colours nearer a tie do change)
+
+
+def test_assign_accumulate_skips_points_of_weight_zero():
+    s = STRUCTURES[1]
+    pts = RNG.random((1000, 3)).astype(np.float32)
+    w = RNG.random(1000)
+    w[::3] = 0.0
+    labels, sc, sw, sd = assign_accumulate(pts, w, s.black, s.white, s.vertices)
+    assert np.all(labels[::3] == -1)
+    keep = w > 0
+    ref = assign_accumulate(pts[keep], w[keep], s.black, s.white, s.vertices)
+    np.testing.assert_array_equal(labels[keep], ref[0])
+    np.testing.assert_allclose(sc, ref[1], rtol=1e-12)
+    np.testing.assert_allclose(sw, ref[2], rtol=1e-12)
+    np.testing.assert_allclose(sd, ref[3], rtol=1e-12)
+    no_d = assign_accumulate(pts, w, s.black, s.white, s.vertices, distances=False)
+    np.testing.assert_array_equal(no_d[0], labels)
+    np.testing.assert_array_equal(no_d[2], sw)
+    assert np.all(no_d[3] == 0)

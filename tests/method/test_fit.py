@@ -415,7 +415,7 @@ def test_a_detected_cycle_is_damped_and_runs_to_the_limit(monkeypatch):
     fr = Frame.from_axis()
     a = math.radians(0.5)
 
-    def fake_assign(cloud, frame, state):   # one vertex; its "mean" is at -a above 0, +a below
+    def fake_assign(cloud, frame, state, distances=True):   # one vertex; its "mean": -a above 0, +a below
         label = int(state.theta[0] > 0)
         mean = fr.from_cylindrical(-a if label else a, 0.3, 0.8)
         n = cloud.points.shape[0]
@@ -499,3 +499,34 @@ def test_color_histogram_counts_pixels_outside_the_sampled_range():
     assert w.sum() == pytest.approx(expected.sum(), rel=1e-9)
     np.testing.assert_allclose((means * w[:, None]).sum(axis=0),
                                (img * expected[:, None]).sum(axis=0), rtol=1e-6)
+
+
+def test_refined_cloud_is_the_cells_not_split_and_the_pixels_of_those_split():
+    """The kept-up-to-date cloud (corners from a reference, cells checked again only where a
+    corner changed triangle, weights 0 for what is not taken) equals the one built afresh."""
+    from trinodes.method.distance import assign_accumulate
+
+    img = noisy_frame(400, 300, 2)
+    fr = Frame.from_axis()
+    px, mask = fit_module._flatten(img, None)
+    binned = fit_module.Binned(px, mask, fr, 0.02, fit_module.DEFAULT_BINS)
+    refined = fit_module._Refined(binned)
+    s = fit_structure(img, k=3)
+    theta, r, h = fr.to_cylindrical(s.vertices)
+    corners, at = binned.corners()
+    for turn in (0.0, 0.2, 0.5, 0.3, -0.4, 0.9, 0.1):   # degrees, back and forth
+        state = fit_module._State(theta + np.radians(turn) * np.array([1.0, -0.5, 0.7]), r, h)
+        cloud = refined.cloud_at(fr, state, 0.0)
+        verts = fr.from_cylindrical(state.theta, r, h)
+        labels = assign_accumulate(corners, np.ones(len(corners)), fr.black, fr.white, verts)[0]
+        split = np.any(labels[at] != labels[at[:, :1]], axis=1) & refined.splittable
+        pixels, _ = binned.pixels(split, binned.has_outside)
+        whole = ~split
+        expected_w = binned.cells.weights[whole].sum() + pixels.weights.sum()
+        expected_c = ((binned.cells.points[whole] * binned.cells.weights[whole, None]).sum(axis=0)
+                      + (pixels.points * pixels.weights[:, None]).sum(axis=0))
+        assert split.any()
+        assert cloud.weights.sum() == pytest.approx(expected_w, rel=1e-12)
+        np.testing.assert_allclose((cloud.points * cloud.weights[:, None]).sum(axis=0),
+                                   expected_c, rtol=1e-12)
+        assert np.count_nonzero(cloud.weights) == np.count_nonzero(whole) + len(pixels.weights)

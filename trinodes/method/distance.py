@@ -183,6 +183,8 @@ def _closest_in_plane(x, h, L, rt, ht, cc, degenerate):
     """
     if degenerate:
         return 0.0, min(max(h, min(0.0, ht)), max(L, ht))
+    if x >= 0.0 and rt * (h - L) <= (ht - L) * x and ht * x <= rt * h:
+        return x, h   # inside (most colours): the point itself, no division
     d1 = L * h
     d2 = rt * x + ht * h
     if d1 <= 0.0 and d2 <= 0.0:
@@ -299,9 +301,9 @@ def _nearest_two(points, n, fp, tp, slack):
 
 
 @njit(parallel=True, **_JIT)
-def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack):
+def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, want_d):
     """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), with
-    per-triangle weighted sums per chunk."""
+    per-triangle weighted sums per chunk (those of the distances only if ``want_d``)."""
     n_pts, k = points.shape[0], tp.shape[0]
     # per chunk and triangle: sum w*c (3), sum w, sum w*d; rows of 8 doubles (a cache line)
     # plus a spare row per chunk, so that two threads never write to one cache line
@@ -309,17 +311,23 @@ def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack):
     step = (n_pts + nchunks - 1) // nchunks
     for c in prange(nchunks):
         for n in range(c * step, min(n_pts, (c + 1) * step)):
+            w = float(weights[n])
+            if w == 0.0:   # (skipped: no triangle)
+                labels[n] = -1
+                if slack >= 0.0:
+                    margins[n] = np.inf
+                continue
             if slack >= 0.0:
                 i, dd, margins[n] = _nearest_two(points, n, fp, tp, slack)
             else:
                 i, dd, _, _ = _nearest_one(points, n, fp, tp)
             labels[n] = i
-            w = float(weights[n])
             sums[c, i, 0] += w * float(points[n, 0])
             sums[c, i, 1] += w * float(points[n, 1])
             sums[c, i, 2] += w * float(points[n, 2])
             sums[c, i, 3] += w
-            sums[c, i, 4] += w * np.sqrt(dd)
+            if want_d:
+                sums[c, i, 4] += w * np.sqrt(dd)
     return sums
 
 
@@ -510,7 +518,7 @@ def assign_chunks(n: int) -> int:
     return max(1, min(_ASSIGN_CHUNKS, -(-n // _ASSIGN_CHUNK_MIN)))
 
 
-def assign_accumulate(points, weights, black, white, vertices, slack=None):
+def assign_accumulate(points, weights, black, white, vertices, slack=None, distances=True):
     """Nearest-triangle labels and per-triangle weighted sums in one pass (used by the fit).
 
     Parameters
@@ -518,6 +526,7 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None):
     points : ndarray, shape (N, 3)
         float32 or float64, finite.
     weights : ndarray, shape (N,)
+        Non-negative; a point of weight 0 is skipped (label -1, in no sum).
     black, white, vertices
         The structure.
     slack : float, optional
@@ -528,6 +537,8 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None):
         distance to it by at most ``rho D``, so a point keeps its nearest triangle while no
         vertex turns by half its angular margin. Where ``d_2 - d_1 <= slack`` the label may
         differ from that of ``slack=None``; elsewhere it is the same.
+    distances : bool
+        Whether to sum the distances (``wsum_d`` is 0 otherwise: a little faster).
 
     Returns
     -------
@@ -560,7 +571,7 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None):
     weights = np.ascontiguousarray(weights, dtype=np.float64)
     margin = np.empty(1 if slack is None else n)
     per_chunk = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
-                               -1.0 if slack is None else float(slack))
+                               -1.0 if slack is None else float(slack), bool(distances))
     sums = per_chunk[0].copy()
     for c in range(1, nchunks):  # a fixed order (numpy's own reduction order is not specified)
         sums += per_chunk[c]

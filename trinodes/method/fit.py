@@ -298,9 +298,10 @@ class _State:
         self.labels = self.wsum = self.dsum = None
 
 
-def _assign(cloud, frame, state):
+def _assign(cloud, frame, state, distances=True):
     verts = frame.from_cylindrical(state.theta, state.r, state.h)
-    return assign_accumulate(cloud.points, cloud.weights, frame.black, frame.white, verts)
+    return assign_accumulate(cloud.points, cloud.weights, frame.black, frame.white, verts,
+                             distances=distances)
 
 
 def _moves(cloud, frame, state):
@@ -308,7 +309,7 @@ def _moves(cloud, frame, state):
 
     Also leaves the assignment it used in ``state.labels``.
     """
-    state.labels, wsum_c, wsum, _ = _assign(cloud, frame, state)
+    state.labels, wsum_c, wsum, _ = _assign(cloud, frame, state, distances=False)
     moves = np.zeros_like(state.theta)
     has = np.flatnonzero(wsum > 0)
     theta_m, r_m, _ = frame.to_cylindrical(wsum_c[has] / wsum[has, None])
@@ -376,7 +377,7 @@ def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
     if not state.converged:
         state.theta = best_theta
     state.theta = _wrap(state.theta)
-    cloud = cloud if refine is None else refine.cloud_at(frame, state, 0.0)
+    cloud = cloud if refine is None else refine.cloud_now(frame, state)
     state.labels, _, state.wsum, state.dsum = _assign(cloud, frame, state)
     return state
 
@@ -417,10 +418,12 @@ class _Refined:
     While the vertices move by more than ``_SPLIT_START_DEG`` the cloud is the cells. At an
     iterate that moves less, a cell is *split* when it is ambiguous (the nearest triangles of its
     eight corners are not all one), unless it holds more than ``_SPLIT_MAX_PIXELS``: its pixels
-    stand for it, as do the pixels outside the grid's range. The cloud is the cells not split,
-    then the pixels of those split, in a fixed order: pixels are fetched from the image once,
-    when first needed, and kept after the cells in grow-only buffers, in the order they were
-    first needed (cell by cell, pixel order within a cell).
+    stand for it, as do the pixels outside the grid's range. Pixels are fetched from the image
+    once, when first needed, and kept after the cells in grow-only buffers, in the order they
+    were first needed (cell by cell, pixel order within a cell). The cloud is that whole
+    buffer, each colour weighted as it is taken: a split cell and the pixels of a cell not split
+    weigh 0 (the assignment skips them), so that a change of the cells split changes weights
+    only.
 
     The corners' nearest triangles are kept up to date, not recomputed: only the angles change
     within an angular fit, and turning a triangle by ``D`` about the axis changes the distance
@@ -428,7 +431,8 @@ class _Refined:
     triangle was nearer than the next by more than ``2 rho D`` (its *angular margin* at some
     reference angles is more than ``2 D``) keeps it while no vertex turned by ``D`` from them;
     only the others are assigned again (the reference is renewed when they are more than
-    ``_CORNER_RENEW`` of the corners).
+    ``_CORNER_RENEW`` of the corners), and only the cells of corners that changed triangle are
+    checked again.
     """
 
     def __init__(self, binned):
@@ -437,59 +441,111 @@ class _Refined:
         n = self._n = cells.points.shape[0]
         self.splittable = binned.counts <= _SPLIT_MAX_PIXELS
         self.cloud, self.coarse = cells, True
-        self._corners = None      # the cells' distinct corners and the rows of each cell's eight
+        self._corners = None      # the cells' distinct corners, each cell's eight, their cells
         self._corner_ref = None   # (theta, r, h, labels, angular margins) of the corners
+        self._corner_now = None   # the corners' labels at the last iterate
+        self._ambiguous = np.zeros(n, bool)
         self._fetched, self._outside = np.zeros(n, bool), False
-        # the cells, then the fetched pixels (grow-only buffers), with their cell (n: outside)
-        self._points, self._weights = cells.points, cells.weights
-        self._cell = np.arange(n)
-        self._split = None   # the cells split (and, last, the pixels outside the grid: taken)
+        # the cells, then the fetched pixels (grow-only buffers): colour, weight, weight taken
+        size = 2 * n + 4096
+        self._points = np.empty((size, 3), np.float32)
+        self._weights, self._taken = np.empty(size), np.empty(size)
+        self._points[:n], self._weights[:n], self._taken[:n] = cells.points, cells.weights, cells.weights
+        self._size, self._storage = n, None
+        self._start, self._count = np.zeros(n, np.int64), np.zeros(n, np.int64)   # of the pixels
+        self._split = np.zeros(n, bool)   # the cells split as the weights taken have them
 
     def cloud_at(self, frame, state, move):
         """The cloud to assign at the vertices of ``state`` (also kept as :attr:`cloud`), after
         a largest move of ``move`` (the cells alone while it is over ``_SPLIT_START_DEG``)."""
         self.coarse = move > math.radians(_SPLIT_START_DEG)
         if self.coarse:
-            self.cloud, self._split = self.binned.cells, None
+            self.cloud = self.binned.cells
             return self.cloud
+        size = self._size
         split = self._split_at(frame, state)
-        if self._split is None or not np.array_equal(split, self._split):
+        changed = np.flatnonzero(split != self._split)
+        if changed.shape[0]:
+            now = split[changed]
+            cells = self.binned.cells
+            self._taken[changed] = np.where(now, 0.0, cells.weights[changed])
+            on, off = self._pixel_rows(changed[now]), self._pixel_rows(changed[~now])
+            self._taken[on] = self._weights[on]
+            self._taken[off] = 0.0
             self._split = split
-            n, cell = self._n, self._cell
-            take = np.concatenate([np.flatnonzero(~split[:n]),
-                                   n + np.flatnonzero(split[cell[n:]])])
-            # (np.take: several times faster than indexing for rows of a 2-D array)
-            self.cloud = Cloud(np.take(self._points, take, axis=0), self._weights[take])
+        if self._storage is None or self._size != size:   # (the buffers may have been replaced)
+            self._storage = Cloud(self._points[:self._size], self._taken[:self._size])
+        self.cloud = self._storage
         return self.cloud
 
+    def cloud_now(self, frame, state):
+        """The colours :meth:`cloud_at` takes at the vertices of ``state`` after a small move, as
+        a :class:`Cloud` of the colours taken only (also kept as :attr:`cloud`)."""
+        cloud = self.cloud_at(frame, state, 0.0)
+        take = np.flatnonzero(cloud.weights > 0)
+        self.cloud = Cloud(np.take(cloud.points, take, axis=0), cloud.weights[take])
+        return self.cloud
+
+    def _pixel_rows(self, cells):
+        """The rows of the pixels of the (fetched) cells ``cells``."""
+        count = self._count[cells]
+        lo = self._start[cells]
+        return np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+
     def _split_at(self, frame, state):
-        """The ambiguous (splittable) cells at the vertices of ``state``, and True (the pixels
-        outside the grid); fetch the pixels of those split for the first time."""
-        labels = self._corner_labels(frame, state)
-        at = self._corners[1]
-        first = labels[at[0]]
-        split = np.zeros(self._n + 1, bool)
-        ambiguous = split[:self._n]
-        for corner in at[1:]:
-            ambiguous |= labels[corner] != first
-        ambiguous &= self.splittable
-        split[self._n] = True
-        missing = ambiguous & ~self._fetched
+        """The ambiguous splittable cells at the vertices of ``state``; fetch the pixels of
+        those split for the first time (and, once, the pixels outside the grid)."""
+        self._update_ambiguous(frame, state)
+        split = self._ambiguous & self.splittable
+        missing = split & ~self._fetched
         outside = not self._outside and self.binned.has_outside
         if missing.any() or outside:
             ahead = None
             if self.binned.unsorted(missing, outside):   # sort the pixels of cells near a tie too
-                near = self._corner_ref[4][at] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG)
+                near = self._corner_ref[4][self._corners[1]] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG)
                 ahead = np.any(near, axis=0) & self.splittable
             self._fetch(missing, outside, ahead)
         return split
 
+    def _update_ambiguous(self, frame, state):
+        """Bring :attr:`_ambiguous` up to date at the vertices of ``state`` (only the cells of
+        corners that changed triangle are checked again)."""
+        if self._corners is None:
+            points, at = self.binned.corners()
+            at = np.ascontiguousarray(at.T)
+            # the cells of each corner: rows of ``at``, grouped by corner (a radix sort)
+            flat = at.ravel()
+            order = np.argsort(flat.astype(np.uint16) if points.shape[0] < 1 << 16 else flat,
+                               kind="stable")
+            ptr = np.concatenate([[0], np.cumsum(np.bincount(flat, minlength=points.shape[0]))])
+            self._corners = points, at, order % at.shape[1], ptr
+        labels = self._corner_labels(frame, state)
+        at = self._corners[1]
+        if self._corner_now is None:
+            cells = None
+        else:
+            moved = np.flatnonzero(labels != self._corner_now)
+            _, _, of, ptr = self._corners
+            count = ptr[moved + 1] - ptr[moved]
+            cells = np.unique(of[np.repeat(ptr[moved] - np.cumsum(count) + count, count)
+                                 + np.arange(count.sum())])
+        self._corner_now = labels
+        if cells is None:
+            first = labels[at[0]]
+            ambiguous = np.zeros(at.shape[1], bool)
+            for corner in at[1:]:
+                ambiguous |= labels[corner] != first
+            self._ambiguous = ambiguous
+        elif cells.shape[0]:
+            first = labels[at[0, cells]]
+            ambiguous = np.zeros(cells.shape[0], bool)
+            for corner in at[1:]:
+                ambiguous |= labels[corner[cells]] != first
+            self._ambiguous[cells] = ambiguous
+
     def _corner_labels(self, frame, state):
         """Nearest triangle of every corner at the vertices of ``state``."""
         verts = frame.from_cylindrical(state.theta, state.r, state.h)
-        if self._corners is None:
-            points, at = self.binned.corners()
-            self._corners = points, np.ascontiguousarray(at.T)
         points = self._corners[0]
         ref = self._corner_ref
         if ref is not None and np.array_equal(ref[1], state.r) and np.array_equal(ref[2], state.h):
@@ -499,31 +555,38 @@ class _Refined:
                 labels = ref[3].copy()
                 labels[again] = assign_accumulate(np.take(points, again, axis=0),
                                                   np.ones(again.shape[0]), frame.black,
-                                                  frame.white, verts)[0]
+                                                  frame.white, verts, distances=False)[0]
                 return labels
         labels, _, _, _, margins = assign_accumulate(points, np.ones(points.shape[0]), frame.black,
-                                                     frame.white, verts, _CORNER_SLACK * frame.L)
+                                                     frame.white, verts, _CORNER_SLACK * frame.L,
+                                                     distances=False)
         self._corner_ref = state.theta.copy(), state.r.copy(), state.h.copy(), labels, margins
         again = np.flatnonzero(margins <= 0.0)   # near ties: as assigned without margins
         labels = labels.copy()
         labels[again] = assign_accumulate(np.take(points, again, axis=0), np.ones(again.shape[0]),
-                                          frame.black, frame.white, verts)[0]
+                                          frame.black, frame.white, verts, distances=False)[0]
         return labels
 
     def _fetch(self, cells, outside, ahead):
-        """Fetch the pixels of the cells ``cells`` (a boolean per cell) and, if ``outside``,
-        those outside the grid."""
+        """Fetch the pixels of the cells ``cells`` (a boolean per cell; taken with weight 0
+        until they are split) and, if ``outside``, those outside the grid (always taken)."""
         pixels, owner = self.binned.pixels(cells, outside, ahead)
-        size, more = self._cell.shape[0], owner.shape[0]
+        size, more = self._size, owner.shape[0]
         if size + more > self._points.shape[0]:   # grow by doubling
             grow = max(2 * self._points.shape[0], size + more)
-            points = np.empty((grow, 3), np.float32)
-            weights = np.empty(grow)
-            points[:size], weights[:size] = self._points[:size], self._weights[:size]
-            self._points, self._weights = points, weights
+            for name in ("_points", "_weights", "_taken"):
+                part = getattr(self, name)
+                new = np.empty((grow,) + part.shape[1:], part.dtype)
+                new[:size] = part[:size]
+                setattr(self, name, new)
         self._points[size:size + more] = pixels.points
         self._weights[size:size + more] = pixels.weights
-        self._cell = np.concatenate([self._cell, np.where(owner >= 0, owner, self._n)])
+        self._taken[size:size + more] = np.where(owner < 0, pixels.weights, 0.0)
+        rows = np.flatnonzero(cells)   # (the pixels come cell by cell, in this order)
+        count = np.bincount(owner[owner >= 0], minlength=self._n)[rows]
+        self._start[rows] = size + np.cumsum(count) - count
+        self._count[rows] = count
+        self._size = size + more
         self._fetched |= cells
         self._outside = self._outside or outside
 

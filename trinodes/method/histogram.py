@@ -322,8 +322,8 @@ def _bin_chunks(n_px, n_cells):
 def _spread(sample, frame):
     """Whether at least ``_SPREAD`` of the (finite) ``sample`` colours have a cell of their own
     in a ``CONCENTRATED_BINS`` grid over the sample's range (ranges as in :class:`Binned`)."""
-    s = sample.astype(np.float64)
-    s = s[np.all(np.isfinite(s), axis=1)]
+    s = np.ascontiguousarray(sample, dtype=np.float64)
+    s = s[np.isfinite(s[:, 0] + s[:, 1] + s[:, 2])]   # (faster than np.all(isfinite, axis=1))
     if s.shape[0] == 0:
         return False
     theta, r, h = frame.to_cylindrical(s)
@@ -333,7 +333,8 @@ def _spread(sample, frame):
     i = np.minimum((theta % TWO_PI) * (n[0] / TWO_PI), n[0] - 1).astype(np.int64)
     j = np.minimum(sr * (n[1] / max(sr.max(), 1e-30)), n[1] - 1).astype(np.int64)
     k = np.minimum((sh - sh.min()) * (n[2] / max(np.ptp(sh), 1e-30)), n[2] - 1).astype(np.int64)
-    occupied = np.bincount((i * n[1] + j) * n[2] + k, minlength=int(np.prod(n)))  # (np.unique sorts)
+    occupied = np.zeros(int(np.prod(n)), bool)   # (np.unique sorts; a bincount counts)
+    occupied[(i * n[1] + j) * n[2] + k] = True
     return bool(np.count_nonzero(occupied) >= _SPREAD * s.shape[0])
 
 
@@ -364,9 +365,9 @@ class Binned:
         if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
             rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
         r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
-        self.cid = np.full(px.shape[0], -1, dtype=np.int32)
         self.has_outside, self._order, self._count = False, None, None
         if not h_hi >= h_lo:  # nothing weighs
+            self.cid = np.full(px.shape[0], -1, dtype=np.int32)
             self.index, self.sums = np.zeros(0, np.int64), np.zeros((0, 4))
             self.counts = np.zeros(0, np.int64)
             self.cells = Cloud(np.zeros((0, 3), np.float32), np.zeros(0))
@@ -376,6 +377,7 @@ class Binned:
         h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
         self.grid = grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale])
         px2, mask32, has_mask, fp, inv_rmin = args
+        self.cid = np.empty(px.shape[0], dtype=np.int32)   # (the kernel writes every code)
         acc = np.zeros((_bin_chunks(px.shape[0], n_cells), n_cells + 1, 4))
         self._count = np.zeros(acc.shape[:2], np.int64)
         _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, const_tuple(frame_consts(frame)),
@@ -479,18 +481,24 @@ class Binned:
         i, rest = np.divmod(cell, n_r * n_h)
         j, k = np.divmod(rest, n_h)
         di, dj, dk = (np.array(x) for x in np.unravel_index(np.arange(8), (2, 2, 2)))
-        at = (((i[:, None] + di) % n_hue) * (n_r + 1) + j[:, None] + dj) * (n_h + 1) + k[:, None] + dk
+        nxt = np.where(i + 1 < n_hue, i + 1, 0)   # the next hue cell, round (no slow %)
+        at = ((np.where(di == 0, i[:, None], nxt[:, None]) * (n_r + 1) + j[:, None] + dj)
+              * (n_h + 1) + k[:, None] + dk)
         used = np.zeros(n_hue * (n_r + 1) * (n_h + 1), bool)
         used[at] = True
         where = np.flatnonzero(used)
         row = np.cumsum(used) - 1
         li, rest = np.divmod(where, (n_r + 1) * (n_h + 1))
         lj, lk = np.divmod(rest, n_h + 1)
-        theta = li * (TWO_PI / n_hue)
         r = (lj / r_scale) ** 2
         sh = h_lo + (lk / h_scale if h_scale > 0 else 0.0)
-        points = self.frame.from_cylindrical(theta, r, np.copysign(sh * sh, sh))
-        return np.ascontiguousarray(points, dtype=np.float32), row[at]
+        h = np.copysign(sh * sh, sh)
+        # from_cylindrical, with the cosines and sines of the n_hue angles only
+        theta = np.arange(n_hue) * (TWO_PI / n_hue)
+        f = self.frame
+        points = (f.black + h[:, None] * f.a + (r * np.cos(theta)[li])[:, None] * f.u
+                  + (r * np.sin(theta)[li])[:, None] * f.v)
+        return points.astype(np.float32), row[at]
 
 
 def _histogram_cloud(px, mask, frame, min_chroma, bins):
