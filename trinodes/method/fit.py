@@ -72,8 +72,8 @@ most ``k`` times); remaining merges, and all merges of a user initialisation, ar
 
 from __future__ import annotations
 
-import hashlib
 import math
+import zlib
 
 import numpy as np
 
@@ -115,7 +115,6 @@ _EXTENT_TOL = 1e-4  # relative to L
 _SPLIT_ALWAYS_PIXELS = 1 << 16  # the binned fit splits cells of images this small, spread or not
 _SPLIT_MAX_PIXELS = 4096  # a cell of more pixels is always taken whole (see _Refined)
 _SPLIT_START_DEG = 1.0  # the binned fit takes cells whole while a vertex moved more than this
-_SPLIT_AHEAD_DEG = 4.0  # the pixels of cells a boundary comes near within this turn: sorted early
 _CORNER_SLACK = 1e-5  # relative to L: more than the float32 rounding of the corners' distances
 _CORNER_RENEW = 0.5  # corners assigned again at most (share) before their reference is renewed
 
@@ -319,9 +318,10 @@ def _moves(cloud, frame, state):
 
 
 def _labels_key(labels):
-    """A digest of an assignment (to recognise one seen before)."""
-    labels = labels.astype(np.uint8) if labels.max(initial=0) < 256 else labels  # less to hash
-    return hashlib.blake2b(np.ascontiguousarray(labels).tobytes(), digest_size=16).digest()
+    """A digest of an assignment (to recognise one seen before): 64 bits of two checksums, a few
+    times faster than a cryptographic hash (a collision would only start the damping early)."""
+    data = np.ascontiguousarray(labels.astype(np.uint8) if labels.max(initial=0) < 255 else labels)
+    return labels.shape[0], zlib.crc32(data), zlib.adler32(data)
 
 
 def _iterate(cloud, frame, state, tolerance, max_iterations, refine=None):
@@ -500,11 +500,7 @@ class _Refined:
         missing = split & ~self._fetched
         outside = not self._outside and self.binned.has_outside
         if missing.any() or outside:
-            ahead = None
-            if self.binned.unsorted(missing, outside):   # sort the pixels of cells near a tie too
-                near = self._corner_ref[4][self._corners[1]] <= 2.0 * math.radians(_SPLIT_AHEAD_DEG)
-                ahead = np.any(near, axis=0) & self.splittable
-            self._fetch(missing, outside, ahead)
+            self._fetch(missing, outside)
         return split
 
     def _update_ambiguous(self, frame, state):
@@ -567,10 +563,10 @@ class _Refined:
                                           frame.black, frame.white, verts, distances=False)[0]
         return labels
 
-    def _fetch(self, cells, outside, ahead):
+    def _fetch(self, cells, outside):
         """Fetch the pixels of the cells ``cells`` (a boolean per cell; taken with weight 0
         until they are split) and, if ``outside``, those outside the grid (always taken)."""
-        pixels, owner = self.binned.pixels(cells, outside, ahead)
+        pixels, owner = self.binned.pixels(cells, outside)
         size, more = self._size, owner.shape[0]
         if size + more > self._points.shape[0]:   # grow by doubling
             grow = max(2 * self._points.shape[0], size + more)
@@ -713,7 +709,7 @@ def fit_structure(colors, k=None, init=None, black=None, white=None, weights=Non
     refined = _Refined(histogram) if binned and split else None
     if refined is None:
         cloud = hist_cloud if binned else _pixel_cloud(px, mask, frame, min_chroma)
-        del histogram.cid  # not needed any more
+        del histogram.nxt  # the pixels' lists: not needed any more
     fit_one = _fit_extent if fit_extent else _iterate
 
     def fit(state):

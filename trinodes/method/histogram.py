@@ -178,29 +178,31 @@ def _cell_block(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
 
 
 @njit(parallel=True, **_JIT)
-def _bin_kernel(px, flat, mask, has_mask, fs, fp, inv_rmin, grid, cid, acc, count):
-    """Code of every pixel into ``cid`` (see :func:`_cell_one`) and, per chunk ``c`` of pixels,
-    ``sum w c`` and ``sum w`` of every cell into ``acc[c]`` and its number of pixels into
-    ``count[c]`` (pixels outside the grid's range into the last row), in pixel order.
+def _bin_kernel(px, flat, mask, has_mask, fs, fp, inv_rmin, grid, nxt, head, acc, count):
+    """Per chunk ``c`` of pixels, ``sum w c`` and ``sum w`` of every cell into ``acc[c]``, its
+    number of pixels into ``count[c]`` (pixels outside the grid's range into the last row), in
+    pixel order, and its pixels as a list: ``head[c, cell]`` the last of them, ``nxt[n]`` the
+    one before pixel ``n`` in its chunk and cell (-1: none).
 
     ``grid`` is ``(n_hue, n_r, n_h, r_scale, h_lo, h_scale)``. The chunks are fixed by the
     shape of ``acc`` (not by the thread count), so the sums are bitwise the same however many
     threads run them. A weight is the mask value, or, where the chroma ramp acts (the float32
     weight differs from it), the ramp recomputed in float64, as for the every-pixel fit.
     """
-    n_px = cid.shape[0]
+    n_px = nxt.shape[0]
     nchunks, n_cells = acc.shape[0], acc.shape[1] - 1
     n_blocks = (n_px + BLOCK - 1) // BLOCK
     step = (n_blocks + nchunks - 1) // nchunks
     for c in prange(nchunks):
         wts = np.empty(BLOCK, np.float32)
+        codes = np.empty(BLOCK, np.int32)
         for b in range(c * step, min(n_blocks, (c + 1) * step)):
             lo = b * BLOCK
             hi = min(n_px, lo + BLOCK)
             _cell_block(flat[3 * lo:3 * hi], mask[lo:hi] if has_mask else mask, has_mask, fs,
-                        inv_rmin, grid, cid[lo:hi], wts)
+                        inv_rmin, grid, codes[:hi - lo], wts)
             for n in range(lo, hi):
-                code = cid[n]
+                code = codes[n - lo]
                 if code == -1:
                     continue
                 cell = code if code >= 0 else n_cells
@@ -214,25 +216,44 @@ def _bin_kernel(px, flat, mask, has_mask, fs, fp, inv_rmin, grid, cid, acc, coun
                 acc[c, cell, 2] += w * float(px[n, 2])
                 acc[c, cell, 3] += w
                 count[c, cell] += 1
+                nxt[n] = head[c, cell]
+                head[c, cell] = n
 
 
 @njit(parallel=True, **_JIT)
-def _order_kernel(cid, n_cells, slot, at, order):
-    """The pixels of chosen cells sorted by cell (pixel order within a cell): a counting sort in
-    the chunks of pixels of :func:`_bin_kernel`. ``slot`` (``n_cells + 1``; the last: outside
-    the grid's range) numbers the chosen cells (-1: not chosen), ``at`` (chunks x chosen cells)
-    is where each chunk's pixels of each chosen cell start in ``order``."""
-    n_px = cid.shape[0]
-    nchunks = at.shape[0]
-    step = ((n_px + BLOCK - 1) // BLOCK + nchunks - 1) // nchunks * BLOCK
-    for c in prange(nchunks):
-        for n in range(c * step, min(n_px, (c + 1) * step)):
-            code = cid[n]
-            if code != -1:
-                s = slot[code if code >= 0 else n_cells]
-                if s >= 0:
-                    order[at[c, s]] = n
-                    at[c, s] += 1
+def _walk_kernel(head, nxt, cells, ends, pick):
+    """The pixels of ``cells`` (cell numbers; the last row of ``head``: outside the grid) from
+    their lists (see :func:`_bin_kernel`), cell by cell, chunk by chunk, in pixel order: those
+    of cell ``i`` and chunk ``c`` end at ``ends[i, c]`` in ``pick``."""
+    nchunks = head.shape[0]
+    for i in prange(cells.shape[0]):
+        # the chunks' lists walked side by side: their memory reads overlap (each is a miss)
+        cursor = np.empty(nchunks, np.int64)
+        at = np.empty(nchunks, np.int64)
+        for c in range(nchunks):
+            cursor[c] = head[c, cells[i]]
+            at[c] = ends[i, c]
+        live = True
+        while live:
+            live = False
+            for c in range(nchunks):
+                n = cursor[c]
+                if n >= 0:
+                    at[c] -= 1
+                    pick[at[c]] = n
+                    cursor[c] = nxt[n]
+                    live = True
+
+
+@njit(**_JIT)
+def _codes_kernel(flat, rows, mask, has_mask, fs, inv_rmin, grid, out):
+    """The codes (see :func:`_cell_one`) of the pixels ``rows``."""
+    g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
+         F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
+    for i in range(rows.shape[0]):
+        n = rows[i]
+        m = mask[n] if has_mask else F1
+        out[i] = _cell_one(flat[3 * n], flat[3 * n + 1], flat[3 * n + 2], m, fs, g)[0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -365,9 +386,10 @@ class Binned:
         if stride > 1 and not rng[:, 2].max() >= rng[:, 1].min():
             rng = _range_kernel(*args, nchunks, 1)  # the sample missed every weighted pixel
         r_hi, h_lo, h_hi = rng[:, 0].max(), rng[:, 1].min(), rng[:, 2].max()
-        self.has_outside, self._order, self._count = False, None, None
+        self.has_outside = False
         if not h_hi >= h_lo:  # nothing weighs
-            self.cid = np.full(px.shape[0], -1, dtype=np.int32)
+            self.nxt, self._head = np.zeros(0, np.int32), np.full((1, 1), -1, np.int32)
+            self._count = np.zeros((1, 1), np.int64)
             self.index, self.sums = np.zeros(0, np.int64), np.zeros((0, 4))
             self.counts = np.zeros(0, np.int64)
             self.cells = Cloud(np.zeros((0, 3), np.float32), np.zeros(0))
@@ -377,11 +399,13 @@ class Binned:
         h_scale = shape[2] / (h_hi - h_lo) if h_hi > h_lo else 0.0
         self.grid = grid = np.array([shape[0], shape[1], shape[2], r_scale, h_lo, h_scale])
         px2, mask32, has_mask, fp, inv_rmin = args
-        self.cid = np.empty(px.shape[0], dtype=np.int32)   # (the kernel writes every code)
         acc = np.zeros((_bin_chunks(px.shape[0], n_cells), n_cells + 1, 4))
         self._count = np.zeros(acc.shape[:2], np.int64)
-        _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, const_tuple(frame_consts(frame)),
-                    fp, inv_rmin, const_tuple(grid), self.cid, acc, self._count)
+        self.nxt = np.empty(px.shape[0], dtype=np.int32)   # (read only where a list leads)
+        self._head = np.full(acc.shape[:2], -1, np.int32)
+        self._fs = const_tuple(frame_consts(frame))
+        _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, self._fs, fp, inv_rmin,
+                    const_tuple(grid), self.nxt, self._head, acc, self._count)
         sums = acc[0]
         for c in range(1, acc.shape[0]):  # a fixed order (numpy's own is not specified)
             sums += acc[c]
@@ -398,11 +422,14 @@ class Binned:
         if not self.has_outside:
             return self.cells
         px2, mask32, has_mask, fp, inv_rmin = self._args
-        out = np.flatnonzero(self.cid <= -2)
+        out = np.sort(self._walk(np.array([self._head.shape[1] - 1])))   # (in pixel order)
         w = np.empty(out.shape[0])
         _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
                         has_mask, fp, inv_rmin, w)
-        cells = -2 - self.cid[out]
+        codes = np.empty(out.shape[0], np.int32)
+        _codes_kernel(px2.reshape(-1), out, mask32, has_mask, self._fs, inv_rmin,
+                      const_tuple(self.grid), codes)
+        cells = -2 - codes   # (the edge cells they are clamped to)
         index = np.union1d(self.index, cells)
         sums = np.zeros((index.shape[0], 4))
         sums[np.searchsorted(index, self.index)] = self.sums
@@ -414,63 +441,34 @@ class Binned:
         return Cloud(np.ascontiguousarray(sums[:, :3] / sums[:, 3:], dtype=np.float32),
                      sums[:, 3].copy())
 
-    def _rows(self, split, outside):
-        rows = np.flatnonzero(split)
-        return np.append(rows, self.index.shape[0]) if outside else rows  # last: outside the grid
-
-    def unsorted(self, split, outside):
-        """Whether :meth:`pixels` of these cells (and, if ``outside``, of the pixels outside the
-        grid) would sort pixels by cell first."""
-        rows = self._rows(split, outside)
-        return self._order is None or bool(np.any(self._order[1][rows] < 0))
-
-    def pixels(self, split, outside, ahead=None):
+    def pixels(self, split, outside):
         """The pixels of the occupied cells ``split`` (a boolean per cell of :attr:`cells`) and,
         if ``outside``, those outside the grid: a :class:`Cloud` (cell by cell, in pixel order
-        within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each.
-
-        The pixels are sorted by cell (one pass over the cells of the pixels) for the cells
-        asked for the first time, and, ahead of later calls, for the cells ``ahead`` (a boolean
-        per cell) not sorted yet."""
-        rows = self._rows(split, outside)
-        if self._order is None:
-            n = self.index.shape[0] + 1
-            self._order = [np.zeros(0, np.int32), np.full(n, -1, np.int64), np.zeros(n, np.int64)]
-        order, first, last = self._order
-        if np.any(first[rows] < 0):
-            self._sort(rows if ahead is None else np.union1d(rows, np.flatnonzero(ahead)))
-            order, first, last = self._order
-        lo = first[rows]
-        count = last[rows] - lo
-        idx = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
-        pick = order[idx]
+        within a cell) and the cell (row of :attr:`cells`, -1 outside the grid) of each, from
+        the cells' lists of pixels (no pass over the image)."""
+        rows = np.flatnonzero(split)
+        if outside:
+            rows = np.append(rows, self.index.shape[0])   # the last: outside the grid
+        pick = self._walk(np.append(self.index, self._head.shape[1] - 1)[rows])
         px2, mask32, has_mask, fp, inv_rmin = self._args
         points = np.take(px2, pick, axis=0)   # (several times faster than px2[pick])
         weights = np.empty(pick.shape[0])
         _weights_kernel(points, mask32[pick] if has_mask else mask32, has_mask, fp, inv_rmin,
                         weights)
+        count = self._count[:, np.append(self.index, self._head.shape[1] - 1)[rows]].sum(axis=0)
         owner = np.repeat(np.where(rows < self.index.shape[0], rows, -1), count)
-        keep = weights > 0   # (where the float32 weight of the cells and the float64 disagree)
-        keep = np.flatnonzero(keep)
+        keep = np.flatnonzero(weights > 0)   # (where the float32 weight and the float64 differ)
         return Cloud(np.take(points, keep, axis=0), weights[keep]), owner[keep]
 
-    def _sort(self, rows):
-        """Sort the pixels of the cells ``rows`` (rows of :attr:`cells`; the last: outside the
-        grid) not sorted yet by cell (see :func:`_order_kernel`), after those sorted before."""
-        order, first, last = self._order
-        rows = rows[first[rows] < 0]
-        n_cells = int(np.prod(self.shape))
-        cells = np.append(self.index, n_cells)[rows]
-        slot = np.full(n_cells + 1, -1, np.int32)
-        slot[cells] = np.arange(rows.shape[0], dtype=np.int32)
-        count = self._count[:, cells]
-        per_cell = count.sum(axis=0)
-        start = order.shape[0] + np.concatenate([[0], np.cumsum(per_cell)[:-1]]).astype(np.int64)
-        at = start - order.shape[0] + np.cumsum(count, axis=0) - count   # chunk c after < c
-        more = np.empty(int(per_cell.sum()), np.int32)
-        _order_kernel(self.cid, n_cells, slot, at, more)
-        first[rows], last[rows] = start, start + per_cell
-        self._order[0] = np.concatenate([order, more])
+    def _walk(self, cells):
+        """The pixels of the cells ``cells`` (cell numbers; ``n_cells``: outside the grid),
+        cell by cell, chunk by chunk, in pixel order."""
+        count = self._count[:, cells].T   # (cells, chunks)
+        ends = np.cumsum(count.ravel()).reshape(count.shape)
+        pick = np.empty(int(count.sum()), np.int32)
+        if pick.shape[0]:
+            _walk_kernel(self._head, self.nxt, cells.astype(np.int64), ends, pick)
+        return pick
 
     def corners(self):
         """The corners of every occupied cell: ``(points, at)``, ``points`` (float32, ``(P, 3)``)
