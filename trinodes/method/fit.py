@@ -11,28 +11,29 @@ Public API: :func:`fit_structure`, :func:`auto_k`, :data:`EXTENT_RULE`; :func:`c
 Pipeline
 --------
 1. The colours become a weighted point cloud. A pixel's weight is
-   ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a mask
-   ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the reference) fits
-   every pixel. ``binned=True`` (the default) fits the occupied cells of a cylindrical grid in the
-   axis frame (:mod:`trinodes.method.histogram`), each at the weighted mean colour of its pixels
-   with the sum of their weights. By default the grid depends on the colours of a sample of the
-   pixels: *concentrated* colours (most photographs) get 720 hue x 32 radius x 32 height
-   cells, taken whole (a cell's pixels are near-identical colours: on the 6000 x 4000 benchmark
-   photograph the fit is within 0.01° of the every-pixel one; 0.5° documented). *Spread*
-   colours (noise, grain: at least 40 % of the sampled pixels in a fine cell of their own) get
-   360 x 16 x 8 cells (or the ``bins`` given), and they, like the cells of any image of at most
-   2**16 pixels, are taken whole except near the nearest-triangle boundaries once the vertices
-   move little: at every iterate whose largest move (the last one, or this one on the cells) is
-   at most 1°, a cell whose eight corners do not all have the same nearest triangle (at that
-   iterate's vertices) is *ambiguous* and is replaced by its pixels (fetched from the image
-   when first needed), as are the few pixels outside the grid's sampled range; a cell of more
-   than 4096 pixels is always taken whole. Where no boundary crosses a cell without separating
-   two of its corners (the cells are small next to the curvature of the boundaries), a cell
-   taken whole has all its pixels in one triangle, so those iterates' per-triangle sums are the
-   every-pixel fit's (to float64 rounding), and the binned fit ends where the every-pixel one
-   does: on the noisy benchmark frames (4K, 6000 x 4000) within 0.003° of it. The histogram,
-   the fetched pixels and the order of the cloud are bitwise the same whatever the thread count
-   (as is the whole fit: the assignment sums use a chunking fixed by the number of points, see
+   ``mask * min(1, r / (min_chroma L))``; pixels with a non-finite channel or mask value, or a
+   mask ``<= 0``, weigh nothing (they are ignored, not an error). ``binned=False`` (the
+   reference) fits every pixel. ``binned=True`` (the default) fits the occupied cells of a
+   cylindrical grid in the axis frame (:mod:`trinodes.method.histogram`), each at the weighted
+   mean colour of its pixels with the sum of their weights. By default the grid depends on the
+   colours of a sample of the pixels: *concentrated* colours (most photographs) get 720 hue x
+   32 radius x 32 height cells, taken whole (a cell's pixels are near-identical colours: on the
+   6000 x 4000 benchmark photograph the fit is within 0.01° of the every-pixel one; 0.5°
+   documented). *Spread* colours (noise, grain: at least 40 % of the sampled pixels in a fine
+   cell of their own) get 360 x 16 x 8 cells (or the ``bins`` given), and they, like the cells
+   of any image of at most 2**16 pixels, are taken whole except near the nearest-triangle
+   boundaries once the vertices move little: at every iterate whose largest move (the last one,
+   or this one on the cells) is at most 1°, a cell whose eight corners do not all have the same
+   nearest triangle (at that iterate's vertices) is *ambiguous* and is replaced by its pixels
+   (fetched from the image, through the histogram's lists, when first needed), as are the few
+   pixels outside the grid's sampled range; a cell of more than 4096 pixels is always taken
+   whole. Where no boundary crosses a cell without separating two of its corners (the cells are
+   small next to the curvature of the boundaries), a cell taken whole has all its pixels in one
+   triangle, so those iterates' per-triangle sums are the every-pixel fit's (to float64
+   rounding), and the binned fit ends where the every-pixel one does: on the noisy benchmark
+   frames (4K) within 0.005° of it. The histogram, the fetched pixels and the order of the
+   cloud are bitwise the same whatever the thread count (as is the whole fit: the assignment
+   sums use a chunking fixed by the number of points, see
    :func:`trinodes.method.distance.assign_accumulate`).
 2. Initial vertices: the user's (``init``), or automatic (below).
 3. Iterate: nearest triangle by true 3-D distance, weighted mean ``m_i`` per triangle,

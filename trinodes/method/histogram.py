@@ -21,11 +21,11 @@ weights. One numba pass builds it (after the range sample): per block of pixels,
 every pixel (float32, branch-free, SIMD), then the float64 sums of its cell, in pixel order,
 into the sums of its chunk of pixels; the chunks (at most 8) are fixed by the image and grid
 sizes and added in chunk order, so the histogram is bitwise the same whatever the thread count.
-The cell of every pixel is kept (:class:`Binned`), so that the fit can split chosen cells back
-into their pixels (a counting sort by cell of the pixels of the cells asked for and of those
-the fit expects to ask for, made when first needed); the few
-pixels outside the sampled range are set apart (the fit takes them as pixels;
-:func:`color_histogram` counts them in the edge cells they are clamped to).
+The same pass links each cell's pixels into a list per chunk (one int32 per pixel:
+:class:`Binned`), so that the fit can split chosen cells back into their pixels by walking
+their lists, without another pass over the image; the few pixels outside the sampled range
+are set apart (the fit takes them as pixels; :func:`color_histogram` counts them in the edge
+cells they are clamped to).
 """
 
 from __future__ import annotations
@@ -360,8 +360,9 @@ def _spread(sample, frame):
 
 
 class Binned:
-    """The cylindrical histogram of an image (see the module docstring), with the cell of every
-    pixel kept, so that chosen cells can be split back into their pixels (the refined fit).
+    """The cylindrical histogram of an image (see the module docstring), with the pixels of
+    every cell kept as lists, so that chosen cells can be split back into their pixels (the
+    refined fit).
 
     ``cells`` is the :class:`Cloud` of the occupied cells (mean colour, total weight), ``index``
     their cell numbers, ``sums`` their float64 ``sum w c, sum w``, ``counts`` their numbers of
