@@ -68,10 +68,10 @@ _ASSIGN_CHUNKS = 64
 #: the axis: the structure kernels take ``x = y = 0`` for it, so a grey is exactly on every
 #: triangle (an exact tie, index 0) whatever way its rounding error points.
 _AXIS_SNAP = (8.0 * 2.0 ** -53) ** 2
+_ASSIGN_CHUNK_MIN = 1024
 
 #: A triangle whose distance bound exceeds the best ``d^2`` so far by more than rounding is skipped.
 _SKIP_ABOVE = 1.0 + 1e-12
-_ASSIGN_CHUNK_MIN = 1024
 
 
 # --------------------------------------------------------------------------------------------

@@ -245,9 +245,10 @@ def _walk_kernel(head, nxt, cells, ends, pick):
                     live = True
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _codes_kernel(flat, rows, mask, has_mask, fs, inv_rmin, grid, out):
-    """The codes (see :func:`_cell_one`) of the pixels ``rows``."""
+    """The codes (see :func:`_cell_one`) of the pixels ``rows``, as :func:`_cell_block` makes
+    them (the same options: the same rounding)."""
     g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
          F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
     for i in range(rows.shape[0]):
