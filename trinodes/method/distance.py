@@ -302,8 +302,9 @@ def _nearest_two(points, n, fp, tp, slack):
 
 @njit(parallel=True, **_JIT)
 def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, want_d):
-    """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), with
-    per-triangle weighted sums per chunk (those of the distances only if ``want_d``)."""
+    """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), and the
+    per-triangle weighted sums (those of the distances only if ``want_d``): summed per chunk,
+    the chunks added in chunk order."""
     n_pts, k = points.shape[0], tp.shape[0]
     # per chunk and triangle: sum w*c (3), sum w, sum w*d; rows of 8 doubles (a cache line)
     # plus a spare row per chunk, so that two threads never write to one cache line
@@ -328,7 +329,12 @@ def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, wan
             sums[c, i, 3] += w
             if want_d:
                 sums[c, i, 4] += w * np.sqrt(dd)
-    return sums
+    out = np.zeros((k + 1, 8))
+    for c in range(nchunks):   # in chunk order (here: no Python loop over the chunks)
+        for i in range(k + 1):
+            for j in range(8):
+                out[i, j] += sums[c, i, j]
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -570,12 +576,8 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
     nchunks = assign_chunks(n)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
     margin = np.empty(1 if slack is None else n)
-    per_chunk = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
-                               -1.0 if slack is None else float(slack), bool(distances))
-    sums = per_chunk[0].copy()
-    for c in range(1, nchunks):  # a fixed order (numpy's own reduction order is not specified)
-        sums += per_chunk[c]
-    sums = sums[:-1]
+    sums = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
+                          -1.0 if slack is None else float(slack), bool(distances))[:-1]
     if slack is not None:
         return labels, sums[:, :3], sums[:, 3], sums[:, 4], margin
     return labels, sums[:, :3], sums[:, 3], sums[:, 4]
