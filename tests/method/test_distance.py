@@ -346,3 +346,10 @@ def test_assign_accumulate_skips_points_of_weight_zero():
     np.testing.assert_array_equal(no_d[0], labels)
     np.testing.assert_array_equal(no_d[2], sw)
     assert np.all(no_d[3] == 0)
+
+
+@pytest.mark.parametrize("slack", [-1.0, float("nan")])
+def test_assign_accumulate_refuses_a_negative_slack(slack):
+    s = STRUCTURES[1]
+    with pytest.raises(ValueError, match="slack"):
+        assign_accumulate(np.zeros((2, 3)), np.ones(2), s.black, s.white, s.vertices, slack)

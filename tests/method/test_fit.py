@@ -501,26 +501,45 @@ def test_color_histogram_counts_pixels_outside_the_sampled_range():
                                (img * expected[:, None]).sum(axis=0), rtol=1e-6)
 
 
+def _taken_rows(cloud):
+    """The colours a cloud takes (weight > 0) as sorted ``(r, g, b, w)`` rows."""
+    keep = cloud.weights > 0
+    rows = np.column_stack([cloud.points[keep].astype(np.float64), cloud.weights[keep]])
+    return rows[np.lexsort(rows.T[::-1])]
+
+
 def test_refined_cloud_is_the_cells_not_split_and_the_pixels_of_those_split():
     """The kept-up-to-date cloud (corners from a reference, cells checked again only where a
-    corner changed triangle, weights 0 for what is not taken) equals the one built afresh."""
+    corner changed triangle, weights 0 for what is not taken) equals the one built afresh, through
+    fine and coarse iterates, changes of the vertices' r and h, and pixels outside the grid."""
     from trinodes.method.distance import assign_accumulate
 
-    img = noisy_frame(400, 300, 2)
+    img = noisy_frame(1024, 600, 2)
+    flat = img.reshape(-1, 3)
+    flat[1], flat[3], flat[5] = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)  # (unsampled)
     fr = Frame.from_axis()
     px, mask = fit_module._flatten(img, None)
     binned = fit_module.Binned(px, mask, fr, 0.02, fit_module.DEFAULT_BINS)
+    assert binned.has_outside
     refined = fit_module._Refined(binned)
     s = fit_structure(img, k=3)
     theta, r, h = fr.to_cylindrical(s.vertices)
     corners, at = binned.corners()
-    for turn in (0.0, 0.2, 0.5, 0.3, -0.4, 0.9, 0.1):   # degrees, back and forth
-        state = fit_module._State(theta + np.radians(turn) * np.array([1.0, -0.5, 0.7]), r, h)
-        cloud = refined.cloud_at(fr, state, 0.0)
-        verts = fr.from_cylindrical(state.theta, r, h)
+    steps = [(0.0, 1.0, 0.0), (0.2, 1.0, 0.0), (0.5, 1.0, 0.0), (3.0, 1.0, 2.0), (0.3, 1.0, 0.0),
+             (-0.4, 1.0, 0.0), (0.1, 1.05, 0.0), (0.9, 1.05, 0.0), (0.0, 1.0, 0.0)]
+    for turn, scale, move in steps:   # degrees, a scale of r, the move that led there (degrees)
+        state = fit_module._State(theta + np.radians(turn) * np.array([1.0, -0.5, 0.7]),
+                                  r * scale, h)
+        cloud = refined.cloud_at(fr, state, np.radians(move))
+        if move > 1.0:
+            assert refined.coarse and cloud is binned.cells
+            continue
+        np.testing.assert_array_equal(_taken_rows(cloud), _taken_rows(
+            fit_module._Refined(binned).cloud_at(fr, state, 0.0)))
+        verts = fr.from_cylindrical(state.theta, state.r, h)
         labels = assign_accumulate(corners, np.ones(len(corners)), fr.black, fr.white, verts)[0]
         split = np.any(labels[at] != labels[at[:, :1]], axis=1) & refined.splittable
-        pixels, _ = binned.pixels(split, binned.has_outside)
+        pixels, _ = binned.pixels(split, True)
         whole = ~split
         expected_w = binned.cells.weights[whole].sum() + pixels.weights.sum()
         expected_c = ((binned.cells.points[whole] * binned.cells.weights[whole, None]).sum(axis=0)

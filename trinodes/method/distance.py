@@ -25,7 +25,8 @@ Ties (METHOD.md: ``argmin_i d_i``, ties to the lowest index) are exact: where th
 lies on the axis segment, which every triangle shares (colours behind several triangles, below
 black, above white), the structure kernels compute ``d^2`` canonically from quantities that do not
 depend on the triangle (the squared distance across the axis plus the height past the clamp), so
-equal distances are equal floats and a strict ``<`` keeps the lowest index. (For a non-flat
+equal distances are equal floats and the explicit rule (``d^2`` smaller, or equal and a lower
+index) keeps the lowest index, whichever triangle is looked at first. (For a non-flat
 triangle the 3-D :func:`triangle_distance` computes a closest point on the shared edge from the
 shared corners and the colour only, so its exact ties are exact as well.) The fit's sums
 (:func:`assign_accumulate`) are bitwise the same whatever the thread count: chunks fixed by the
@@ -183,8 +184,9 @@ def _closest_in_plane(x, h, L, rt, ht, cc, degenerate):
     """
     if degenerate:
         return 0.0, min(max(h, min(0.0, ht)), max(L, ht))
-    if x >= 0.0 and rt * (h - L) <= (ht - L) * x and ht * x <= rt * h:
-        return x, h   # inside (most colours): the point itself, no division
+    if x > 0.0 and rt * (h - L) <= (ht - L) * x and ht * x <= rt * h:
+        return x, h   # inside (most colours): the point itself, no division (x = 0, the axis
+                      # edge: below, so that its closest point is the same for every triangle)
     d1 = L * h
     d2 = rt * x + ht * h
     if d1 <= 0.0 and d2 <= 0.0:
@@ -220,10 +222,11 @@ def _nearest_one(points, n, fp, tp):
     In the frame of the axis each triangle lies in the half-plane at ``theta_i``; the distance
     splits into the part normal to that plane and a 2-D distance inside it. The normal part
     (plus the in-plane part on the far side of the axis) bounds ``d^2`` from below and lets most
-    triangles be skipped. When the closest point is on the axis (``x_P == 0``) the squared
-    distance is computed canonically, ``(h - h_P)^2 + (x^2 + y^2)``, from quantities that do not
-    depend on the triangle, so exact ties (colours behind several triangles, below black, above
-    white) are equal floats and the strict ``<`` gives the lowest index.
+    triangles be skipped: the triangle nearest in angle (largest ``x`` along its half-plane) is
+    looked at first. When the closest point is on the axis (``x_P == 0``) the squared distance
+    is computed canonically, ``(h - h_P)^2 + (x^2 + y^2)``, from quantities that do not depend
+    on the triangle, so exact ties (colours behind several triangles, below black, above white)
+    are equal floats, and ``d^2`` smaller, or equal and a lower index, gives the lowest index.
     """
     x, y, h = point_coords(points, n, fp)
     L = fp[12]
@@ -274,7 +277,8 @@ def _nearest_two(points, n, fp, tp, slack):
     """``(index, d^2)`` of point ``n``'s nearest triangle (as :func:`_nearest_one`, except where
     two distances tie to rounding) and its angular margin: ``(d_2 - d_1 - slack) / rho``, where
     ``d_2`` is the distance to the next triangle and ``rho`` the point's distance to the axis
-    (0 where ``d_2 - d_1 <= slack``, ``inf`` on the axis or with one triangle)."""
+    (0 where ``d_2 - d_1 <= slack``, as for every colour on the axis segment; ``inf`` beyond the
+    slack on the axis, where a turn changes no distance, or with one triangle)."""
     x, y, h = point_coords(points, n, fp)
     L = fp[12]
     rr = x * x + y * y
@@ -538,11 +542,13 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
     slack : float, optional
         Also return each point's *angular margin*, ``(d_2 - d_1 - slack) / rho``: how much
         nearer its nearest triangle is than the next (``d_2``), less ``slack``, over the point's
-        distance ``rho`` to the axis; 0 where that is not positive, ``inf`` on the axis or with
-        one triangle. Turning a triangle by ``D`` radians about the axis changes a point's
+        distance ``rho`` to the axis; 0 where that is not positive (as on the axis segment, which
+        every triangle holds), ``inf`` with one triangle or, beyond the slack, on the axis.
+        Turning a triangle by ``D`` radians about the axis changes a point's
         distance to it by at most ``rho D``, so a point keeps its nearest triangle while no
         vertex turns by half its angular margin. Where ``d_2 - d_1 <= slack`` the label may
-        differ from that of ``slack=None``; elsewhere it is the same.
+        differ from that of ``slack=None``; elsewhere it is the same. A number >= 0 (else
+        ValueError).
     distances : bool
         Whether to sum the distances (``wsum_d`` is 0 otherwise: a little faster).
 
@@ -575,6 +581,8 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
     labels = np.empty(n, dtype=np.int32)
     nchunks = assign_chunks(n)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
+    if slack is not None and not slack >= 0:
+        raise ValueError(f"slack must be a number >= 0, got {slack!r}")
     margin = np.empty(1 if slack is None else n)
     sums = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
                           -1.0 if slack is None else float(slack), bool(distances))[:-1]

@@ -262,7 +262,8 @@ def _codes_kernel(flat, rows, mask, has_mask, fs, inv_rmin, grid, out):
 
 
 class Cloud:
-    """Weighted colours the fit runs on: ``points`` (M, 3) and ``weights`` (M,) > 0."""
+    """Weighted colours the fit runs on: ``points`` (M, 3) and ``weights`` (M,) >= 0 (0: a
+    colour the assignment skips)."""
 
     def __init__(self, points, weights):
         self.points = points
@@ -373,6 +374,9 @@ class Binned:
     """
 
     def __init__(self, px, mask, frame, min_chroma, bins):
+        if px.shape[0] >= 1 << 31:   # (the lists of pixels hold int32 pixel numbers)
+            raise StructureError(f"colors: {px.shape[0]} pixels, more than a histogram holds "
+                                 f"(2**31 - 1)")
         args = _kernel_args(px, mask, frame, min_chroma)
         self._args, self.frame = args, frame
         _bin_shape(CONCENTRATED_BINS if bins is None else bins)   # bad bins: the error first
@@ -424,14 +428,14 @@ class Binned:
         if not self.has_outside:
             return self.cells
         px2, mask32, has_mask, fp, inv_rmin = self._args
-        out = np.sort(self._walk(np.array([self._head.shape[1] - 1])))   # (in pixel order)
+        out = self._walk(np.array([self._head.shape[1] - 1]))   # (in pixel order)
         w = np.empty(out.shape[0])
         _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
                         has_mask, fp, inv_rmin, w)
         codes = np.empty(out.shape[0], np.int32)
         _codes_kernel(px2.reshape(-1), out, mask32, has_mask, self._fs, inv_rmin,
                       const_tuple(self.grid), codes)
-        cells = -2 - codes   # (the edge cells they are clamped to)
+        cells = np.where(codes <= -2, -2 - codes, codes)   # (the edge cells they are clamped to)
         index = np.union1d(self.index, cells)
         sums = np.zeros((index.shape[0], 4))
         sums[np.searchsorted(index, self.index)] = self.sums
