@@ -342,23 +342,49 @@ def _bin_chunks(n_px, n_cells):
     return int(max(1, min(_BIN_CHUNKS, by_memory, n_px // _BIN_CHUNK_MIN)))
 
 
-def _spread(sample, frame):
-    """Whether at least ``_SPREAD`` of the (finite) ``sample`` colours have a cell of their own
-    in a ``CONCENTRATED_BINS`` grid over the sample's range (ranges as in :class:`Binned`)."""
-    s = np.ascontiguousarray(sample, dtype=np.float64)
-    s = s[np.isfinite(s[:, 0] + s[:, 1] + s[:, 2])]   # (faster than np.all(isfinite, axis=1))
-    if s.shape[0] == 0:
-        return False
-    theta, r, h = frame.to_cylindrical(s)
-    n = np.array(CONCENTRATED_BINS)
-    sr = np.sqrt(r)
-    sh = np.copysign(np.sqrt(np.abs(h)), h)
-    i = np.minimum((theta % TWO_PI) * (n[0] / TWO_PI), n[0] - 1).astype(np.int64)
-    j = np.minimum(sr * (n[1] / max(sr.max(), 1e-30)), n[1] - 1).astype(np.int64)
-    k = np.minimum((sh - sh.min()) * (n[2] / max(np.ptp(sh), 1e-30)), n[2] - 1).astype(np.int64)
-    occupied = np.zeros(int(np.prod(n)), bool)   # (np.unique sorts; a bincount counts)
-    occupied[(i * n[1] + j) * n[2] + k] = True
-    return bool(np.count_nonzero(occupied) >= _SPREAD * s.shape[0])
+@njit(**_JIT)
+def _spread_kernel(px, stride, fp, n_hue, n_r, n_h, occupied):
+    """``(finite, occupied)``: of every ``stride``-th pixel, how many are finite, and how many
+    cells they occupy (marked in ``occupied``) of an ``n_hue x n_r x n_h`` grid even in hue,
+    ``sqrt(r)`` and ``sign(h) sqrt(|h|)`` over their range (see :func:`_spread`)."""
+    ns = (px.shape[0] + stride - 1) // stride
+    theta, sr, sh = np.empty(ns), np.empty(ns), np.empty(ns)
+    count, sr_hi, sh_lo, sh_hi = 0, 0.0, np.inf, -np.inf
+    for m in range(ns):
+        x, y, h = point_coords(px, m * stride, fp)
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(h)):
+            continue
+        theta[count] = np.arctan2(y, x) % TWO_PI
+        sr[count] = np.sqrt(np.sqrt(x * x + y * y))
+        sh[count] = np.sqrt(abs(h)) if h >= 0.0 else -np.sqrt(abs(h))
+        sr_hi = max(sr_hi, sr[count])
+        sh_lo = min(sh_lo, sh[count])
+        sh_hi = max(sh_hi, sh[count])
+        count += 1
+    r_scale = n_r / max(sr_hi, 1e-30)
+    h_scale = n_h / max(sh_hi - sh_lo, 1e-30)
+    cells = 0
+    for m in range(count):
+        i = min(int(theta[m] * (n_hue / TWO_PI)), n_hue - 1)
+        j = min(int(sr[m] * r_scale), n_r - 1)
+        k = min(int((sh[m] - sh_lo) * h_scale), n_h - 1)
+        code = (i * n_r + j) * n_h + k
+        if not occupied[code]:
+            occupied[code] = True
+            cells += 1
+    return count, cells
+
+
+def _spread(px, frame):
+    """Whether at least ``_SPREAD`` of the finite colours of a sample of at most
+    ``_SPREAD_SAMPLES`` pixels have a cell of their own in a ``CONCENTRATED_BINS`` grid over the
+    sample's range (ranges as in :class:`Binned`)."""
+    fp = np.concatenate([frame.black, frame.u, frame.v, frame.a, [frame.L]])
+    n_hue, n_r, n_h = CONCENTRATED_BINS
+    occupied = np.zeros(n_hue * n_r * n_h, np.bool_)
+    count, cells = _spread_kernel(px, max(1, px.shape[0] // _SPREAD_SAMPLES), fp, n_hue, n_r,
+                                  n_h, occupied)
+    return count > 0 and cells >= _SPREAD * count
 
 
 class Binned:
@@ -383,7 +409,7 @@ class Binned:
         # the grid spans a sample of the pixels (a little widened); the few outside are set apart
         nchunks = max(1, min(num_threads(), px.shape[0]))
         stride = max(1, px.shape[0] // _RANGE_SAMPLES)
-        self.spread = _spread(px[::max(1, px.shape[0] // _SPREAD_SAMPLES)], frame)
+        self.spread = _spread(px, frame)
         if bins is None:
             bins = SPREAD_BINS if self.spread else CONCENTRATED_BINS
         self.shape = shape = _bin_shape(bins)
