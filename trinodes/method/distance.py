@@ -63,6 +63,7 @@ _JIT = JIT_EXACT
 #: most ``_ASSIGN_CHUNKS`` of them, reduced in chunk order: the chunking depends on the number of
 #: points only, so the sums (and the fit) are bitwise the same whatever the thread count.
 _ASSIGN_CHUNKS = 64
+_ASSIGN_BLOCK = 256   # points: a chunk is every ``nchunks``-th block of them
 
 #: A point whose squared distance from the axis line is at most ``_AXIS_SNAP * |c - b|^2`` (8
 #: float64 ulps of ``|c - b|``, several times the rounding error of its frame coordinates) is on
@@ -304,6 +305,28 @@ def _nearest_two(points, n, fp, tp, slack):
     return bi, best, margin / np.sqrt(rr) if rr > 0.0 else np.inf
 
 
+@njit(inline="always", **_JIT)
+def _assign_one(points, weights, fp, tp, labels, margins, slack, want_d, sums, c, n):
+    """Point ``n`` of :func:`_assign_kernel`, into the sums of chunk ``c``."""
+    w = float(weights[n])
+    if w == 0.0:   # (skipped: no triangle)
+        labels[n] = -1
+        if slack >= 0.0:
+            margins[n] = np.inf
+        return
+    if slack >= 0.0:
+        i, dd, margins[n] = _nearest_two(points, n, fp, tp, slack)
+    else:
+        i, dd, _, _ = _nearest_one(points, n, fp, tp)
+    labels[n] = i
+    sums[c, i, 0] += w * float(points[n, 0])
+    sums[c, i, 1] += w * float(points[n, 1])
+    sums[c, i, 2] += w * float(points[n, 2])
+    sums[c, i, 3] += w
+    if want_d:
+        sums[c, i, 4] += w * np.sqrt(dd)
+
+
 @njit(parallel=True, **_JIT)
 def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, want_d):
     """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), and the
@@ -313,26 +336,13 @@ def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, wan
     # per chunk and triangle: sum w*c (3), sum w, sum w*d; rows of 8 doubles (a cache line)
     # plus a spare row per chunk, so that two threads never write to one cache line
     sums = np.zeros((nchunks, k + 1, 8))
-    step = (n_pts + nchunks - 1) // nchunks
+    n_blocks = (n_pts + _ASSIGN_BLOCK - 1) // _ASSIGN_BLOCK
     for c in prange(nchunks):
-        for n in range(c * step, min(n_pts, (c + 1) * step)):
-            w = float(weights[n])
-            if w == 0.0:   # (skipped: no triangle)
-                labels[n] = -1
-                if slack >= 0.0:
-                    margins[n] = np.inf
-                continue
-            if slack >= 0.0:
-                i, dd, margins[n] = _nearest_two(points, n, fp, tp, slack)
-            else:
-                i, dd, _, _ = _nearest_one(points, n, fp, tp)
-            labels[n] = i
-            sums[c, i, 0] += w * float(points[n, 0])
-            sums[c, i, 1] += w * float(points[n, 1])
-            sums[c, i, 2] += w * float(points[n, 2])
-            sums[c, i, 3] += w
-            if want_d:
-                sums[c, i, 4] += w * np.sqrt(dd)
+        # chunk c: every nchunks-th block, so that the threads' shares of the chunks spread over
+        # all the points (the points of weight 0, skipped, may sit together)
+        for b in range(c, n_blocks, nchunks):
+            for n in range(b * _ASSIGN_BLOCK, min(n_pts, (b + 1) * _ASSIGN_BLOCK)):
+                _assign_one(points, weights, fp, tp, labels, margins, slack, want_d, sums, c, n)
     out = np.zeros((k + 1, 8))
     for c in range(nchunks):   # in chunk order (here: no Python loop over the chunks)
         for i in range(k + 1):
@@ -565,8 +575,9 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
         Only with ``slack``.
 
     The sums are bitwise reproducible: the points are split into :func:`assign_chunks` ``(N)``
-    chunks (independent of the thread count), each summed in point order, and the chunks are
-    added in chunk order.
+    chunks (independent of the thread count; chunk ``c`` is every ``nchunks``-th block of 256
+    points from block ``c``), each summed in point order, and the chunks are added in chunk
+    order.
 
     Examples
     --------
