@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from trinodes.method.distance import assign_accumulate, nearest_triangle, structure_params, triangle_distance
+from trinodes.method.distance import (
+    assign_accumulate,
+    nearest_margins,
+    nearest_triangle,
+    structure_params,
+    triangle_distance,
+)
 from trinodes.method.frame import Frame
 from trinodes.method.structure import Structure
 
@@ -292,15 +298,14 @@ def test_triangle_distances_match_triangle_distance():
                                    rtol=0, atol=1e-12)
 
 
-def test_assign_accumulate_angular_margins():
+def test_nearest_margins_are_angular_margins():
     from trinodes.method.distance import triangle_distances
     rng = np.random.default_rng(5)
     pts = rng.uniform(-0.2, 1.2, (3000, 3))
     pts[0] = (0.4, 0.4, 0.4)          # on the axis, which every triangle holds: a tie
     verts = np.array([[0.9, 0.2, 0.1], [0.1, 0.8, 0.2], [0.2, 0.3, 0.9]])
     slack = 1e-6
-    labels, _, _, _, margins = assign_accumulate(pts, np.ones(len(pts)), (0, 0, 0), (1, 1, 1),
-                                                 verts, slack)
+    labels, margins = nearest_margins(pts, (0, 0, 0), (1, 1, 1), verts, slack)
     np.testing.assert_array_equal(labels, assign_accumulate(pts, np.ones(len(pts)), (0, 0, 0),
                                                             (1, 1, 1), verts)[0])
     d = np.sort(triangle_distances(pts, (0, 0, 0), (1, 1, 1), verts), axis=0)
@@ -308,7 +313,7 @@ def test_assign_accumulate_angular_margins():
     expected = np.maximum(d[1, 1:] - d[0, 1:] - slack, 0.0) / rho[1:]
     np.testing.assert_allclose(margins[1:], expected, rtol=1e-6, atol=1e-9)
     assert margins[0] == 0.0
-    one = assign_accumulate(pts, np.ones(len(pts)), (0, 0, 0), (1, 1, 1), verts[:1], slack)[4]
+    one = nearest_margins(pts, (0, 0, 0), (1, 1, 1), verts[:1], slack)[1]
     assert np.all(one == np.inf)
 
 
@@ -317,8 +322,7 @@ def test_a_colour_keeps_its_triangle_while_no_vertex_turns_by_half_its_margin():
     pts = rng.uniform(0.0, 1.0, (20000, 3))
     f = Frame.from_axis()
     theta, r, h = np.array([0.3, 2.1, 4.0]), np.array([0.5, 0.4, 0.6]), np.array([0.9, 0.8, 1.0])
-    labels, _, _, _, margins = assign_accumulate(pts, np.ones(len(pts)), f.black, f.white,
-                                                 f.from_cylindrical(theta, r, h), 0.0)
+    labels, margins = nearest_margins(pts, f.black, f.white, f.from_cylindrical(theta, r, h))
     for turn in (1e-3, 1e-2, 0.05):
         turned = theta + turn * np.array([1.0, -1.0, 0.5])
         now = assign_accumulate(pts, np.ones(len(pts)), f.black, f.white,
@@ -349,7 +353,7 @@ def test_assign_accumulate_skips_points_of_weight_zero():
 
 
 @pytest.mark.parametrize("slack", [-1.0, float("nan")])
-def test_assign_accumulate_refuses_a_negative_slack(slack):
+def test_nearest_margins_refuses_a_negative_slack(slack):
     s = STRUCTURES[1]
     with pytest.raises(ValueError, match="slack"):
-        assign_accumulate(np.zeros((2, 3)), np.ones(2), s.black, s.white, s.vertices, slack)
+        nearest_margins(np.zeros((2, 3)), s.black, s.white, s.vertices, slack)

@@ -6,7 +6,7 @@ Exact Euclidean distance from colours to the closed triangles ``(black, white, t
 structure, and the closest point on them (METHOD.md, "Distance to a triangle").
 
 Public API: :func:`triangle_distance`, :func:`nearest_triangle`, :func:`triangle_distances`,
-:func:`structure_params`, :func:`assign_accumulate`.
+:func:`structure_params`, :func:`assign_accumulate`, :func:`nearest_margins`.
 
 The closest point follows Ericson's region method (*Real-Time Collision Detection*, 5.1.5): the
 Voronoi region of the point (a vertex, an edge or the face) is found from six dot products and the
@@ -25,8 +25,7 @@ Ties (METHOD.md: ``argmin_i d_i``, ties to the lowest index) are exact: where th
 lies on the axis segment, which every triangle shares (colours behind several triangles, below
 black, above white), the structure kernels compute ``d^2`` canonically from quantities that do not
 depend on the triangle (the squared distance across the axis plus the height past the clamp), so
-equal distances are equal floats and the explicit rule (``d^2`` smaller, or equal and a lower
-index) keeps the lowest index, whichever triangle is looked at first. (For a non-flat
+equal distances are equal floats and a strict ``<`` keeps the lowest index. (For a non-flat
 triangle the 3-D :func:`triangle_distance` computes a closest point on the shared edge from the
 shared corners and the colour only, so its exact ties are exact as well.) The fit's sums
 (:func:`assign_accumulate`) are bitwise the same whatever the thread count: chunks fixed by the
@@ -49,7 +48,7 @@ from trinodes.method._kernels import (  # numba loads when a kernel first runs
 from trinodes.method.frame import Frame
 
 __all__ = ["triangle_distance", "nearest_triangle", "triangle_distances", "structure_params",
-           "assign_accumulate"]
+           "assign_accumulate", "nearest_margins"]
 
 #: ``|ab x ac|^2 <= _DEGENERATE_EPS * |ab|^2 |ac|^2`` (sine squared of the corner) counts as flat.
 _DEGENERATE_EPS = 1e-20
@@ -71,9 +70,6 @@ _ASSIGN_BLOCK = 256   # points: a chunk is every ``nchunks``-th block of them
 #: triangle (an exact tie, index 0) whatever way its rounding error points.
 _AXIS_SNAP = (8.0 * 2.0 ** -53) ** 2
 _ASSIGN_CHUNK_MIN = 1024
-
-#: A triangle whose distance bound exceeds the best ``d^2`` so far by more than rounding is skipped.
-_SKIP_ABOVE = 1.0 + 1e-12
 
 
 # --------------------------------------------------------------------------------------------
@@ -223,40 +219,29 @@ def _nearest_one(points, n, fp, tp):
     In the frame of the axis each triangle lies in the half-plane at ``theta_i``; the distance
     splits into the part normal to that plane and a 2-D distance inside it. The normal part
     (plus the in-plane part on the far side of the axis) bounds ``d^2`` from below and lets most
-    triangles be skipped: the triangle nearest in angle (largest ``x`` along its half-plane) is
-    looked at first. When the closest point is on the axis (``x_P == 0``) the squared distance
-    is computed canonically, ``(h - h_P)^2 + (x^2 + y^2)``, from quantities that do not depend
-    on the triangle, so exact ties (colours behind several triangles, below black, above white)
-    are equal floats, and ``d^2`` smaller, or equal and a lower index, gives the lowest index.
+    triangles be skipped. When the closest point is on the axis (``x_P == 0``) the squared
+    distance is computed canonically, ``(h - h_P)^2 + (x^2 + y^2)``, from quantities that do not
+    depend on the triangle, so exact ties (colours behind several triangles, below black, above
+    white) are equal floats and the strict ``<`` gives the lowest index.
     """
     x, y, h = point_coords(points, n, fp)
     L = fp[12]
     rr = x * x + y * y
     if rr <= _AXIS_SNAP * (rr + h * h):  # on the axis to float64 precision
         x = y = rr = 0.0
-    k = tp.shape[0]
-    first, most = 0, -np.inf   # the triangle nearest in angle first: the others' bounds skip them
-    for i in range(k):
-        xr = x * tp[i, 0] + y * tp[i, 1]
-        if xr > most:
-            first, most = i, xr
-    best, bi, bqx, bqh = np.inf, k, 0.0, 0.0
-    for j in range(k):
-        i = first if j == 0 else (j - 1 if j - 1 < first else j)
+    best, bi, bqx, bqh = np.inf, 0, 0.0, 0.0
+    for i in range(tp.shape[0]):
         xr = x * tp[i, 0] + y * tp[i, 1]
         z = y * tp[i, 0] - x * tp[i, 1]
         bound = z * z + xr * xr if xr < 0.0 else z * z
-        # d^2 >= bound (to rounding where d^2 is canonical): skip a triangle clearly farther, or
-        # as far but of a higher index (ties go to the lowest index, so an exact tie is never
-        # skipped for a higher one)
-        if bound > best * _SKIP_ABOVE or (bound >= best and i > bi):
-            continue
+        if bound >= best:  # d^2 >= bound (to rounding where d^2 is canonical: then a skipped
+            continue       # triangle is at most a rounding-level tie, never an exact one)
         qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
         dh2 = (h - qh) ** 2
         dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
-        if dd < best or (dd == best and i < bi):   # ties go to the lowest index
+        if dd < best:  # strict: ties go to the lowest index
             best, bi, bqx, bqh = dd, i, qx, qh
-    return (0 if bi == k else bi), best, bqx, bqh   # (none: a non-finite point)
+    return bi, best, bqx, bqh
 
 
 @njit(parallel=True, **_JIT)
@@ -306,18 +291,13 @@ def _nearest_two(points, n, fp, tp, slack):
 
 
 @njit(inline="always", **_JIT)
-def _assign_one(points, weights, fp, tp, labels, margins, slack, want_d, sums, c, n):
+def _assign_one(points, weights, fp, tp, labels, want_d, sums, c, n):
     """Point ``n`` of :func:`_assign_kernel`, into the sums of chunk ``c``."""
     w = float(weights[n])
     if w == 0.0:   # (skipped: no triangle)
         labels[n] = -1
-        if slack >= 0.0:
-            margins[n] = np.inf
         return
-    if slack >= 0.0:
-        i, dd, margins[n] = _nearest_two(points, n, fp, tp, slack)
-    else:
-        i, dd, _, _ = _nearest_one(points, n, fp, tp)
+    i, dd, _, _ = _nearest_one(points, n, fp, tp)
     labels[n] = i
     sums[c, i, 0] += w * float(points[n, 0])
     sums[c, i, 1] += w * float(points[n, 1])
@@ -328,10 +308,9 @@ def _assign_one(points, weights, fp, tp, labels, margins, slack, want_d, sums, c
 
 
 @njit(parallel=True, **_JIT)
-def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, want_d):
-    """Nearest triangle of every point (and, if ``slack >= 0``, its angular margin), and the
-    per-triangle weighted sums (those of the distances only if ``want_d``): summed per chunk,
-    the chunks added in chunk order."""
+def _assign_kernel(points, weights, fp, tp, nchunks, labels, want_d):
+    """Nearest triangle of every point and the per-triangle weighted sums (those of the
+    distances only if ``want_d``): summed per chunk, the chunks added in chunk order."""
     n_pts, k = points.shape[0], tp.shape[0]
     # per chunk and triangle: sum w*c (3), sum w, sum w*d; rows of 8 doubles (a cache line)
     # plus a spare row per chunk, so that two threads never write to one cache line
@@ -342,13 +321,21 @@ def _assign_kernel(points, weights, fp, tp, nchunks, labels, margins, slack, wan
         # all the points (the points of weight 0, skipped, may sit together)
         for b in range(c, n_blocks, nchunks):
             for n in range(b * _ASSIGN_BLOCK, min(n_pts, (b + 1) * _ASSIGN_BLOCK)):
-                _assign_one(points, weights, fp, tp, labels, margins, slack, want_d, sums, c, n)
+                _assign_one(points, weights, fp, tp, labels, want_d, sums, c, n)
     out = np.zeros((k + 1, 8))
     for c in range(nchunks):   # in chunk order (here: no Python loop over the chunks)
         for i in range(k + 1):
             for j in range(8):
                 out[i, j] += sums[c, i, j]
     return out
+
+
+@njit(parallel=True, **_JIT)
+def _margin_kernel(points, fp, tp, slack, labels, margins):
+    """Nearest triangle and angular margin of every point (see :func:`_nearest_two`); a kernel
+    of its own, compiled only where it is used."""
+    for n in prange(points.shape[0]):
+        labels[n], _, margins[n] = _nearest_two(points, n, fp, tp, slack)
 
 
 # --------------------------------------------------------------------------------------------
@@ -538,7 +525,7 @@ def assign_chunks(n: int) -> int:
     return max(1, min(_ASSIGN_CHUNKS, -(-n // _ASSIGN_CHUNK_MIN)))
 
 
-def assign_accumulate(points, weights, black, white, vertices, slack=None, distances=True):
+def assign_accumulate(points, weights, black, white, vertices, distances=True):
     """Nearest-triangle labels and per-triangle weighted sums in one pass (used by the fit).
 
     Parameters
@@ -549,16 +536,6 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
         Non-negative; a point of weight 0 is skipped (label -1, in no sum).
     black, white, vertices
         The structure.
-    slack : float, optional
-        Also return each point's *angular margin*, ``(d_2 - d_1 - slack) / rho``: how much
-        nearer its nearest triangle is than the next (``d_2``), less ``slack``, over the point's
-        distance ``rho`` to the axis; 0 where that is not positive (as on the axis segment, which
-        every triangle holds), ``inf`` with one triangle or, beyond the slack, on the axis.
-        Turning a triangle by ``D`` radians about the axis changes a point's
-        distance to it by at most ``rho D``, so a point keeps its nearest triangle while no
-        vertex turns by half its angular margin. Where ``d_2 - d_1 <= slack`` the label may
-        differ from that of ``slack=None``; elsewhere it is the same. A number >= 0 (else
-        ValueError).
     distances : bool
         Whether to sum the distances (``wsum_d`` is 0 otherwise: a little faster).
 
@@ -571,8 +548,6 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
         ``sum w``.
     wsum_d : ndarray, shape (k,)
         ``sum w d``.
-    margin : ndarray, shape (N,)
-        Only with ``slack``.
 
     The sums are bitwise reproducible: the points are split into :func:`assign_chunks` ``(N)``
     chunks (independent of the thread count; chunk ``c`` is every ``nchunks``-th block of 256
@@ -590,13 +565,49 @@ def assign_accumulate(points, weights, black, white, vertices, slack=None, dista
     fp, tp = structure_params(black, white, vertices)
     n = pts.shape[0]
     labels = np.empty(n, dtype=np.int32)
-    nchunks = assign_chunks(n)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
-    if slack is not None and not slack >= 0:
-        raise ValueError(f"slack must be a number >= 0, got {slack!r}")
-    margin = np.empty(1 if slack is None else n)
-    sums = _assign_kernel(pts, weights, fp, tp, nchunks, labels, margin,
-                          -1.0 if slack is None else float(slack), bool(distances))[:-1]
-    if slack is not None:
-        return labels, sums[:, :3], sums[:, 3], sums[:, 4], margin
+    sums = _assign_kernel(pts, weights, fp, tp, assign_chunks(n), labels, bool(distances))[:-1]
     return labels, sums[:, :3], sums[:, 3], sums[:, 4]
+
+
+def nearest_margins(points, black, white, vertices, slack=0.0):
+    """Nearest-triangle labels and *angular margins* (used by the fit).
+
+    The angular margin of a point is ``(d_2 - d_1 - slack) / rho``: how much nearer its nearest
+    triangle is than the next (``d_2``), less ``slack``, over the point's distance ``rho`` to
+    the axis; 0 where that is not positive (as on the axis segment, which every triangle holds),
+    ``inf`` with one triangle or, beyond the slack, on the axis. Turning a triangle by ``D``
+    radians about the axis changes a point's distance to it by at most ``rho D``, so a point
+    keeps its nearest triangle while no vertex turns by half its angular margin. Where
+    ``d_2 - d_1 <= slack`` the label may differ from :func:`assign_accumulate`'s (a tie to
+    rounding); elsewhere it is the same.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        float32 or float64, finite.
+    black, white, vertices
+        The structure.
+    slack : float
+        A number >= 0 (else ValueError).
+
+    Returns
+    -------
+    labels : ndarray of int32, shape (N,)
+    margins : ndarray, shape (N,)
+
+    Examples
+    --------
+    >>> labels, margins = nearest_margins([[0.8, 0.1, 0.1]], (0, 0, 0), (1, 1, 1),
+    ...                                   [[1, 0, 0], [0, 0, 1]])
+    >>> labels.tolist(), bool(margins[0] > 0)
+    ([0], True)
+    """
+    if not slack >= 0:
+        raise ValueError(f"slack must be a number >= 0, got {slack!r}")
+    pts, _, _ = _points(points)
+    fp, tp = structure_params(black, white, vertices)
+    labels = np.empty(pts.shape[0], dtype=np.int32)
+    margins = np.empty(pts.shape[0])
+    _margin_kernel(pts, fp, tp, float(slack), labels, margins)
+    return labels, margins

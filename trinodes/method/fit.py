@@ -79,7 +79,7 @@ import zlib
 import numpy as np
 
 from trinodes.errors import StructureError
-from trinodes.method.distance import assign_accumulate
+from trinodes.method.distance import assign_accumulate, nearest_margins
 from trinodes.method.frame import AXIS_EPS
 from trinodes.method.histogram import (
     DEFAULT_BINS,
@@ -554,9 +554,8 @@ class _Refined:
                                                   np.ones(again.shape[0]), frame.black,
                                                   frame.white, verts, distances=False)[0]
                 return labels
-        labels, _, _, _, margins = assign_accumulate(points, np.ones(points.shape[0]), frame.black,
-                                                     frame.white, verts, _CORNER_SLACK * frame.L,
-                                                     distances=False)
+        labels, margins = nearest_margins(points, frame.black, frame.white, verts,
+                                          _CORNER_SLACK * frame.L)
         self._corner_ref = state.theta.copy(), state.r.copy(), state.h.copy(), labels, margins
         again = np.flatnonzero(margins <= 0.0)   # near ties: as assigned without margins
         labels = labels.copy()
