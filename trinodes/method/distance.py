@@ -213,6 +213,35 @@ def _closest_in_plane(x, h, L, rt, ht, cc, degenerate):
 
 
 @njit(inline="always", **_JIT)
+def _axis_coords(points, n, fp):
+    """``(x, y, h, x^2 + y^2)`` of point ``n`` in the axis frame, ``x = y = 0`` on the axis to
+    float64 precision."""
+    x, y, h = point_coords(points, n, fp)
+    rr = x * x + y * y
+    if rr <= _AXIS_SNAP * (rr + h * h):
+        x = y = rr = 0.0
+    return x, y, h, rr
+
+
+@njit(inline="always", **_JIT)
+def _plane_coords(x, y, tp, i):
+    """``(xr, z, bound)``: the point along and across triangle ``i``'s half-plane, and the lower
+    bound of its ``d^2`` (the part normal to the plane, plus the in-plane part behind the axis)."""
+    xr = x * tp[i, 0] + y * tp[i, 1]
+    z = y * tp[i, 0] - x * tp[i, 1]
+    return xr, z, (z * z + xr * xr if xr < 0.0 else z * z)
+
+
+@njit(inline="always", **_JIT)
+def _plane_dist2(xr, z, h, rr, L, tp, i):
+    """``(d^2, x_P, h_P)`` to triangle ``i`` of the point at ``(xr, z, h)`` in its frame, ``d^2``
+    canonical (``(h - h_P)^2 + x^2 + y^2``) where the closest point is on the axis."""
+    qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
+    dh2 = (h - qh) ** 2
+    return (dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2), qx, qh
+
+
+@njit(inline="always", **_JIT)
 def _nearest_one(points, n, fp, tp):
     """Nearest triangle of point ``n``: ``(index, d^2, x_P, h_P)``, ties to the lowest index.
 
@@ -224,21 +253,13 @@ def _nearest_one(points, n, fp, tp):
     depend on the triangle, so exact ties (colours behind several triangles, below black, above
     white) are equal floats and the strict ``<`` gives the lowest index.
     """
-    x, y, h = point_coords(points, n, fp)
-    L = fp[12]
-    rr = x * x + y * y
-    if rr <= _AXIS_SNAP * (rr + h * h):  # on the axis to float64 precision
-        x = y = rr = 0.0
+    x, y, h, rr = _axis_coords(points, n, fp)
     best, bi, bqx, bqh = np.inf, 0, 0.0, 0.0
     for i in range(tp.shape[0]):
-        xr = x * tp[i, 0] + y * tp[i, 1]
-        z = y * tp[i, 0] - x * tp[i, 1]
-        bound = z * z + xr * xr if xr < 0.0 else z * z
+        xr, z, bound = _plane_coords(x, y, tp, i)
         if bound >= best:  # d^2 >= bound (to rounding where d^2 is canonical: then a skipped
             continue       # triangle is at most a rounding-level tie, never an exact one)
-        qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
-        dh2 = (h - qh) ** 2
-        dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
+        dd, qx, qh = _plane_dist2(xr, z, h, rr, fp[12], tp, i)
         if dd < best:  # strict: ties go to the lowest index
             best, bi, bqx, bqh = dd, i, qx, qh
     return bi, best, bqx, bqh
@@ -265,21 +286,13 @@ def _nearest_two(points, n, fp, tp, slack):
     ``d_2`` is the distance to the next triangle and ``rho`` the point's distance to the axis
     (0 where ``d_2 - d_1 <= slack``, as for every colour on the axis segment; ``inf`` beyond the
     slack on the axis, where a turn changes no distance, or with one triangle)."""
-    x, y, h = point_coords(points, n, fp)
-    L = fp[12]
-    rr = x * x + y * y
-    if rr <= _AXIS_SNAP * (rr + h * h):
-        x = y = rr = 0.0
+    x, y, h, rr = _axis_coords(points, n, fp)
     best, second, bi = np.inf, np.inf, 0
     for i in range(tp.shape[0]):
-        xr = x * tp[i, 0] + y * tp[i, 1]
-        z = y * tp[i, 0] - x * tp[i, 1]
-        bound = z * z + xr * xr if xr < 0.0 else z * z
+        xr, z, bound = _plane_coords(x, y, tp, i)
         if bound >= second:
             continue
-        qx, qh = _closest_in_plane(xr, h, L, tp[i, 2], tp[i, 3], tp[i, 4], tp[i, 5] != 0.0)
-        dh2 = (h - qh) ** 2
-        dd = dh2 + rr if qx == 0.0 else z * z + (xr - qx) ** 2 + dh2
+        dd, _, _ = _plane_dist2(xr, z, h, rr, fp[12], tp, i)
         if dd < best:
             best, second, bi = dd, best, i
         elif dd < second:

@@ -468,8 +468,7 @@ class _Refined:
         changed = np.flatnonzero(split != self._split)
         if changed.shape[0]:
             now = split[changed]
-            cells = self.binned.cells
-            self._taken[changed] = np.where(now, 0.0, cells.weights[changed])
+            self._taken[changed] = np.where(now, 0.0, self._weights[changed])
             on, off = self._pixel_rows(changed[now]), self._pixel_rows(changed[~now])
             self._taken[on] = self._weights[on]
             self._taken[off] = 0.0
@@ -489,9 +488,7 @@ class _Refined:
 
     def _pixel_rows(self, cells):
         """The rows of the pixels of the (fetched) cells ``cells``."""
-        count = self._count[cells]
-        lo = self._start[cells]
-        return np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+        return _ranges(self._start[cells], self._count[cells])
 
     def _split_at(self, frame, state):
         """The ambiguous splittable cells at the vertices of ``state``; fetch the pixels of
@@ -517,28 +514,14 @@ class _Refined:
             ptr = np.concatenate([[0], np.cumsum(np.bincount(flat, minlength=points.shape[0]))])
             self._corners = points, at, order % at.shape[1], ptr
         labels = self._corner_labels(frame, state)
-        at = self._corners[1]
+        _, at, of, ptr = self._corners
         if self._corner_now is None:
-            cells = None
+            self._ambiguous = _disagree(labels, at)
         else:
             moved = np.flatnonzero(labels != self._corner_now)
-            _, _, of, ptr = self._corners
-            count = ptr[moved + 1] - ptr[moved]
-            cells = np.unique(of[np.repeat(ptr[moved] - np.cumsum(count) + count, count)
-                                 + np.arange(count.sum())])
+            cells = np.unique(of[_ranges(ptr[moved], ptr[moved + 1] - ptr[moved])])
+            self._ambiguous[cells] = _disagree(labels, at[:, cells])
         self._corner_now = labels
-        if cells is None:
-            first = labels[at[0]]
-            ambiguous = np.zeros(at.shape[1], bool)
-            for corner in at[1:]:
-                ambiguous |= labels[corner] != first
-            self._ambiguous = ambiguous
-        elif cells.shape[0]:
-            first = labels[at[0, cells]]
-            ambiguous = np.zeros(cells.shape[0], bool)
-            for corner in at[1:]:
-                ambiguous |= labels[corner[cells]] != first
-            self._ambiguous[cells] = ambiguous
 
     def _corner_labels(self, frame, state):
         """Nearest triangle of every corner at the vertices of ``state``."""
@@ -549,19 +532,12 @@ class _Refined:
             turn = float(np.max(np.abs(_wrap(state.theta - ref[0]))))
             again = np.flatnonzero(ref[4] <= 2.0 * turn)
             if again.shape[0] <= _CORNER_RENEW * points.shape[0]:
-                labels = ref[3].copy()
-                labels[again] = assign_accumulate(np.take(points, again, axis=0),
-                                                  np.ones(again.shape[0]), frame.black,
-                                                  frame.white, verts, distances=False)[0]
-                return labels
+                return _assigned_again(ref[3], again, points, frame, verts)
         labels, margins = nearest_margins(points, frame.black, frame.white, verts,
                                           _CORNER_SLACK * frame.L)
         self._corner_ref = state.theta.copy(), state.r.copy(), state.h.copy(), labels, margins
-        again = np.flatnonzero(margins <= 0.0)   # near ties: as assigned without margins
-        labels = labels.copy()
-        labels[again] = assign_accumulate(np.take(points, again, axis=0), np.ones(again.shape[0]),
-                                          frame.black, frame.white, verts, distances=False)[0]
-        return labels
+        # (near ties: as assigned without margins)
+        return _assigned_again(labels, np.flatnonzero(margins <= 0.0), points, frame, verts)
 
     def _fetch(self, cells, outside):
         """Fetch the pixels of the cells ``cells`` (a boolean per cell; taken with weight 0
@@ -585,6 +561,28 @@ class _Refined:
         self._size = size + more
         self._fetched |= cells
         self._outside = self._outside or outside
+
+
+def _ranges(lo, count):
+    """The concatenated ranges ``lo[i], ..., lo[i] + count[i] - 1``."""
+    return np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+
+
+def _disagree(labels, at):
+    """Per column of ``at`` (8 corner rows per cell): whether its corners' ``labels`` differ."""
+    first = labels[at[0]]
+    out = np.zeros(at.shape[1], bool)
+    for corner in at[1:]:
+        out |= labels[corner] != first
+    return out
+
+
+def _assigned_again(labels, rows, points, frame, verts):
+    """A copy of ``labels`` with those of ``rows`` (of ``points``) assigned at ``verts``."""
+    labels = labels.copy()
+    labels[rows] = assign_accumulate(np.take(points, rows, axis=0), np.ones(rows.shape[0]),
+                                     frame.black, frame.white, verts, distances=False)[0]
+    return labels
 
 
 # --------------------------------------------------------------------------------------------

@@ -163,12 +163,19 @@ def _cell_one(c0, c1, c2, m, fs, g):
     return (code if ok else np.int32(-1)), (w if ok else F0)
 
 
+@njit(inline="always", **JIT)
+def _cell_consts(inv_rmin, grid):
+    """The float32 constants :func:`_cell_one` takes, from the grid ``(n_hue, n_r, n_h,
+    r_scale, h_lo, h_scale)``."""
+    return (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
+            F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
+
+
 @njit(**JIT)
 def _cell_block(px, mask, has_mask, fs, inv_rmin, grid, cid, wts):
     """Codes and weights of a block of pixels (flat float32 ``px``), SIMD (the loops count from
     0, so that no index can be negative)."""
-    g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
-         F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
+    g = _cell_consts(inv_rmin, grid)
     if has_mask:            # two loops, so that neither has a branch
         for n in range(cid.shape[0]):
             cid[n], wts[n] = _cell_one(px[3 * n], px[3 * n + 1], px[3 * n + 2], mask[n], fs, g)
@@ -249,8 +256,7 @@ def _walk_kernel(head, nxt, cells, ends, pick):
 def _codes_kernel(flat, rows, mask, has_mask, fs, inv_rmin, grid, out):
     """The codes (see :func:`_cell_one`) of the pixels ``rows``, as :func:`_cell_block` makes
     them (the same options: the same rounding)."""
-    g = (F32(inv_rmin), F32(grid[0] / TWO_PI), F32(grid[3]), F32(grid[4]), F32(grid[5]),
-         F32(grid[0]), F32(grid[1]), F32(grid[2]), np.int32(grid[1]), np.int32(grid[2]))
+    g = _cell_consts(inv_rmin, grid)
     for i in range(rows.shape[0]):
         n = rows[i]
         m = mask[n] if has_mask else F1
@@ -375,11 +381,10 @@ def _spread_kernel(px, stride, fp, n_hue, n_r, n_h, occupied):
     return count, cells
 
 
-def _spread(px, frame):
+def _spread(px, fp):
     """Whether at least ``_SPREAD`` of the finite colours of a sample of at most
     ``_SPREAD_SAMPLES`` pixels have a cell of their own in a ``CONCENTRATED_BINS`` grid over the
-    sample's range (ranges as in :class:`Binned`)."""
-    fp = np.concatenate([frame.black, frame.u, frame.v, frame.a, [frame.L]])
+    sample's range (ranges as in :class:`Binned`); ``fp`` is the frame as the kernels take it."""
     n_hue, n_r, n_h = CONCENTRATED_BINS
     occupied = np.zeros(n_hue * n_r * n_h, np.bool_)
     count, cells = _spread_kernel(px, max(1, px.shape[0] // _SPREAD_SAMPLES), fp, n_hue, n_r,
@@ -409,7 +414,7 @@ class Binned:
         # the grid spans a sample of the pixels (a little widened); the few outside are set apart
         nchunks = max(1, min(num_threads(), px.shape[0]))
         stride = max(1, px.shape[0] // _RANGE_SAMPLES)
-        self.spread = _spread(px, frame)
+        self.spread = _spread(px, args[3])
         if bins is None:
             bins = SPREAD_BINS if self.spread else CONCENTRATED_BINS
         self.shape = shape = _bin_shape(bins)
@@ -435,9 +440,9 @@ class Binned:
         self._count = np.zeros(acc.shape[:2], np.int64)
         self.nxt = np.empty(px.shape[0], dtype=np.int32)   # (read only where a list leads)
         self._head = np.full(acc.shape[:2], -1, np.int32)
-        self._fs = const_tuple(frame_consts(frame))
-        _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, self._fs, fp, inv_rmin,
-                    const_tuple(grid), self.nxt, self._head, acc, self._count)
+        self._consts = const_tuple(frame_consts(frame)), const_tuple(grid)
+        _bin_kernel(px2, px2.reshape(-1), mask32, has_mask, self._consts[0], fp, inv_rmin,
+                    self._consts[1], self.nxt, self._head, acc, self._count)
         sums = acc[0]
         for c in range(1, acc.shape[0]):  # a fixed order (numpy's own is not specified)
             sums += acc[c]
@@ -454,13 +459,13 @@ class Binned:
         if not self.has_outside:
             return self.cells
         px2, mask32, has_mask, fp, inv_rmin = self._args
-        out = self._walk(np.array([self._head.shape[1] - 1]))   # (in pixel order)
+        out, _ = self._walk(np.array([self._head.shape[1] - 1]))   # (in pixel order)
         w = np.empty(out.shape[0])
-        _weights_kernel(np.ascontiguousarray(px2[out]), mask32[out] if has_mask else mask32,
+        _weights_kernel(np.take(px2, out, axis=0), mask32[out] if has_mask else mask32,
                         has_mask, fp, inv_rmin, w)
         codes = np.empty(out.shape[0], np.int32)
-        _codes_kernel(px2.reshape(-1), out, mask32, has_mask, self._fs, inv_rmin,
-                      const_tuple(self.grid), codes)
+        _codes_kernel(px2.reshape(-1), out, mask32, has_mask, self._consts[0], inv_rmin,
+                      self._consts[1], codes)
         cells = np.where(codes <= -2, -2 - codes, codes)   # (the edge cells they are clamped to)
         index = np.union1d(self.index, cells)
         sums = np.zeros((index.shape[0], 4))
@@ -481,26 +486,25 @@ class Binned:
         rows = np.flatnonzero(split)
         if outside:
             rows = np.append(rows, self.index.shape[0])   # the last: outside the grid
-        pick = self._walk(np.append(self.index, self._head.shape[1] - 1)[rows])
+        pick, count = self._walk(np.append(self.index, self._head.shape[1] - 1)[rows])
         px2, mask32, has_mask, fp, inv_rmin = self._args
         points = np.take(px2, pick, axis=0)   # (several times faster than px2[pick])
         weights = np.empty(pick.shape[0])
         _weights_kernel(points, mask32[pick] if has_mask else mask32, has_mask, fp, inv_rmin,
                         weights)
-        count = self._count[:, np.append(self.index, self._head.shape[1] - 1)[rows]].sum(axis=0)
         owner = np.repeat(np.where(rows < self.index.shape[0], rows, -1), count)
         keep = np.flatnonzero(weights > 0)   # (where the float32 weight and the float64 differ)
         return Cloud(np.take(points, keep, axis=0), weights[keep]), owner[keep]
 
     def _walk(self, cells):
         """The pixels of the cells ``cells`` (cell numbers; ``n_cells``: outside the grid),
-        cell by cell, chunk by chunk, in pixel order."""
+        cell by cell, chunk by chunk, in pixel order, and the number of each cell's."""
         count = self._count[:, cells].T   # (cells, chunks)
         ends = np.cumsum(count.ravel()).reshape(count.shape)
         pick = np.empty(int(count.sum()), np.int32)
         if pick.shape[0]:
             _walk_kernel(self._head, self.nxt, cells.astype(np.int64), ends, pick)
-        return pick
+        return pick, count.sum(axis=1)
 
     def corners(self):
         """The corners of every occupied cell: ``(points, at)``, ``points`` (float32, ``(P, 3)``)
@@ -520,14 +524,10 @@ class Binned:
         row = np.cumsum(used) - 1
         li, rest = np.divmod(where, (n_r + 1) * (n_h + 1))
         lj, lk = np.divmod(rest, n_h + 1)
+        theta = li * (TWO_PI / n_hue)
         r = (lj / r_scale) ** 2
         sh = h_lo + (lk / h_scale if h_scale > 0 else 0.0)
-        h = np.copysign(sh * sh, sh)
-        # from_cylindrical, with the cosines and sines of the n_hue angles only
-        theta = np.arange(n_hue) * (TWO_PI / n_hue)
-        f = self.frame
-        points = (f.black + h[:, None] * f.a + (r * np.cos(theta)[li])[:, None] * f.u
-                  + (r * np.sin(theta)[li])[:, None] * f.v)
+        points = self.frame.from_cylindrical(theta, r, np.copysign(sh * sh, sh))
         return points.astype(np.float32), row[at]
 
 
